@@ -1,0 +1,10 @@
+"""The FMI face shared by every FMU: declare variables once, get a validated pythonfmu slave.
+
+Run-time code here uses the Python standard library only: it ships inside every FMU.
+"""
+
+from .model import Model, ModelError
+from .slave import ModelSlave
+from .variables import ParameterError, Variable
+
+__all__ = ["Model", "ModelError", "ModelSlave", "ParameterError", "Variable"]

@@ -1,0 +1,1 @@
+"""Design-time and run-time tooling around the FMUs: build, simulate, characterise, CLI."""

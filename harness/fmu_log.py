@@ -1,0 +1,38 @@
+"""FMU log messages for fmpy hosts.
+
+pythonfmu 0.7 forwards an FMU's log messages, errors included, only when the host enables
+debug logging, so every harness run instantiates with `debug_logging=True` and routes the
+messages through this logger: warnings are echoed to stderr, errors are kept for the one-line
+error report of the failing call.
+"""
+
+import sys
+from dataclasses import dataclass, field
+
+_LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+@dataclass
+class FmuLog:
+    """Collects FMU messages; `echo` prints warnings (not errors) as they arrive."""
+
+    echo: bool = True
+    messages: list[tuple[str, str, str]] = field(default_factory=list)
+
+    def __call__(self, component, instance_name, status, category, message) -> None:
+        label = _LABELS[status] if 0 <= status < len(_LABELS) else str(status)
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else message
+        name = instance_name.decode() if isinstance(instance_name, bytes) else instance_name
+        self.messages.append((label, name, text))
+        if self.echo and status == 1:
+            print(f"[{label}] {name}: {text}", file=sys.stderr)
+
+    def errors(self, since: int = 0) -> list[str]:
+        return [t for label, _, t in self.messages[since:] if label in ("ERROR", "FATAL")]
+
+    def first_error(self, since: int = 0) -> str | None:
+        """The most specific error: the FMU's own message rather than the binary's wrapper
+        ("Fatal py exception encountered: ...") around it."""
+        errors = self.errors(since)
+        specific = [e for e in errors if not e.startswith("Fatal py exception")]
+        return (specific or errors or [None])[0]

@@ -1,0 +1,9 @@
+"""Where things live: sources in the package, products under the working directory."""
+
+from pathlib import Path
+
+import fmus
+
+FMU_SOURCES = Path(fmus.__file__).resolve().parent
+DIST = Path("dist")
+DIST_FMUS = DIST / "fmus"
