@@ -1,0 +1,238 @@
+"""The SMA wire plant of the thesis (spec section 2), as one state: the austenite fraction x.
+
+Structure (spec 2.2): heating and cooling branches are sigmoids of current,
+`x_h = s(a_A (I - I_A))`, `x_c = s(a_M (I - I_M))`, each at 1 % / 99 % at its start / finish
+current. Hysteresis with memory: x moves toward `clamp(x, min(x_h, x_c), max(x_h, x_c))`, so
+inside the loop it stays put (horizontal minor loops) and a current reversal never makes the
+strain jump. x moves no faster than `rate_heat / strain_max` rising and `rate_cool /
+strain_max` falling: the thesis's strain rate limits, which also give its resistance rate
+limits (1.356/s * 4.27 Ohm/m = 5.8 vs 6; 0.610/s * 4.27 = 2.6 vs 2.7).
+
+Outputs: strain `e = strain_max * x` (less the elastic stretch of a changing force, below);
+resistance per metre `R = R_A + (R_M(I) - R_A)(1 - x)` with the martensite line
+`R_M(I) = R_max + R_slope (I - I_As)`; voltage `V = I R L`; power per metre `P = I^2 R`
+(Joule heating; it matches the thesis's inverse power polynomial within a few percent).
+The thesis prints the martensite slope as 0.046 Ohm/(m mA), which contradicts its own
+statement that R at 25 C is 2.5-3.5 % below Rmax; 0.0029 Ohm/(m mA) gives R(0 mA) = 28.19
+Ohm/m, 3.0 % below, and is the default.
+
+Load dependence (spec 2.3): stress `s = F / (n A)` with F = dead weight + spring (preload +
+rate * displacement) + external force. Clausius-Clapeyron shifts the transformation
+temperatures, `T_j(s) = T_j0 + s / C` (C_A for As, Af; C_M for Ms, Mf; T_j0 the stress-free
+datasheet values). A steady-state heat balance `T - T_amb = k_j I^2 R` maps temperature to
+current; k_j is calibrated per transformation point so that `sigma_ref` (140 MPa) gives
+exactly the thesis currents: `I_j(s) = I_j,ref * sqrt((T_j(s) - T_amb) / (T_j(sigma_ref) -
+T_amb))` (R at a given transformation point taken as load-independent). Higher stress thus
+needs more current, and since C_M < C_A the loop narrows as stress rises.
+
+Compliance: the strain is the contraction from the initial position, and the thesis's
+strain_max (2.95 %, constant for 90-210 MPa dead weights) already includes the wire's
+elastic response to a constant load. A force that changes with the motion (a bias spring, an
+external force input) stretches the wire elastically by dF / (n A E(x)), with the Reuss mix
+`1/E = x/E_A + (1-x)/E_M`. Against the thesis's bias spring this alone brings the maximum
+strain from 2.95 % to about 2.67 % (measured in the thesis: 2.6 %).
+
+Time stepping: inputs are held over a step. With a load that does not depend on the motion
+(no spring), the branch bounds are constant over the step and the rate-limited update is
+exact for any step size, so one update per step. With a spring, the stress depends on x and
+the step is split into equal sub-steps no longer than `max_substep` (1 ms by default).
+Heating depends on |I|; the voltage keeps the sign of I. A wire cannot push: negative
+tension is treated as slack (0 MPa) for the transformation shift and reported as 0.
+"""
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from .._runtime import Model, ParameterError
+
+G = 9.80665  # m/s^2, standard gravity: dead weights are given in kg
+_LOGIT_99 = 2.0 * math.log(99.0)  # a sigmoid of slope a is at 1 % / 99 % over 2 ln 99 / a
+
+#: Thesis values (spec sections 1-2); one source for every constant of the plant.
+DEFAULTS: dict[str, Any] = {
+    "length": 100.0,  # mm, characterisation specimen
+    "diameter": 0.2,  # mm, Flexinol 200 HT
+    "n_parallel": 1,  # wires sharing the load
+    "mass": 0.45,  # kg, 450 g dead weight = 140 MPa on one 0.2 mm wire (reference data set)
+    "spring_rate": 0.0,  # N/mm
+    "spring_preload": 0.0,  # N
+    "strain_max": 2.95,  # %, max recoverable strain at 140 MPa
+    "I_Mf": 250.0,  # mA, transformation currents at sigma_ref
+    "I_As": 300.0,
+    "I_Ms": 450.0,
+    "I_Af": 550.0,
+    "sigma_ref": 140.0,  # MPa
+    "rate_heat": 4.0,  # %/s, activation (strain rising)
+    "rate_cool": 1.8,  # %/s, relaxation (strain falling)
+    "R_A": 24.79,  # Ohm/m, austenite
+    "R_max": 29.06,  # Ohm/m, martensite at the start of transformation (I_As)
+    "R_slope": 0.0029,  # Ohm/(m mA), martensite line (derived, see module docstring)
+    "E_M": 28.0,  # GPa
+    "E_A": 75.0,  # GPa
+    "T_Mf": 62.0,  # degC, stress-free datasheet
+    "T_Ms": 72.0,
+    "T_As": 88.0,
+    "T_Af": 98.0,
+    "C_M": 5.8,  # MPa/K, Clausius-Clapeyron slopes measured in the thesis
+    "C_A": 7.4,
+    "T_amb": 25.0,  # degC
+    "x0": 0.0,  # initial austenite fraction
+    "max_substep": 0.001,  # s
+}
+
+#: The thesis's bias spring (spec 2.3): 7.5 N at 3 % strain of the 100 mm wire, no preload.
+BIAS_SPRING = {"mass": 0.0, "spring_rate": 7.5 / 3.0, "spring_preload": 0.0}
+
+#: The thesis's dead-weight load cases on the 100 mm wire (spec 1): kg for ~90/140/210 MPa.
+LOAD_CASES_KG = {90: 0.286, 140: 0.45, 210: 0.66}
+
+
+def cross_section_mm2(diameter_mm: float) -> float:
+    return math.pi * diameter_mm**2 / 4.0
+
+
+def _sigmoid(z: float) -> float:
+    if z >= 0.0:
+        return 1.0 / (1.0 + math.exp(-z))
+    e = math.exp(z)
+    return e / (1.0 + e)
+
+
+class SmaWire(Model):
+    """Pure model of one wire (or n identical wires sharing a load, driven by one current)."""
+
+    state_fields = ("x",)
+
+    def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
+        p = {**DEFAULTS, **(params or {})}
+        unknown = set(p) - set(DEFAULTS)
+        if unknown:
+            raise ParameterError(f"unknown wire parameter(s): {', '.join(sorted(unknown))}")
+        _check_order(p, "I_Mf", "I_Ms", "cooling branch: Mf current must be below Ms")
+        _check_order(p, "I_As", "I_Af", "heating branch: As current must be below Af")
+        _check_order(p, "T_Mf", "T_Ms", "Mf temperature must be below Ms")
+        _check_order(p, "T_As", "T_Af", "As temperature must be below Af")
+        _check_order(p, "R_A", "R_max", "resistance must drop on transformation")
+        self._area_total = p["n_parallel"] * cross_section_mm2(p["diameter"])  # mm^2
+        self._dead_force = p["mass"] * G + p["spring_preload"]  # N
+        # Heat-balance calibration: I_j(s)^2 = k_j (T_j0 + s / C_j - T_amb).
+        self._calibration = {}
+        for point, slope in (("Mf", "C_M"), ("Ms", "C_M"), ("As", "C_A"), ("Af", "C_A")):
+            rise = p[f"T_{point}"] + p["sigma_ref"] / p[slope] - p["T_amb"]
+            if rise <= 0.0:
+                raise ParameterError(
+                    f"T_{point} = {p[f'T_{point}']} degC shifted to sigma_ref = "
+                    f"{p['sigma_ref']} MPa is not above T_amb = {p['T_amb']} degC: the "
+                    "heat-balance calibration of the transformation currents needs it to be"
+                )
+            self._calibration[point] = (p[f"I_{point}"] ** 2 / rise, p[f"T_{point}"], p[slope])
+        self._rate_up = p["rate_heat"] / p["strain_max"]
+        self._rate_down = p["rate_cool"] / p["strain_max"]
+        self._R0 = p["R_max"] - p["R_slope"] * p["I_As"]  # martensite line at 0 mA
+        self._branches_cache: tuple[float, tuple[float, float, float, float]] | None = None
+        super().__init__(p, log)
+
+    def reset(self) -> None:
+        self.x = float(self.params["x0"])
+
+    # --- load ---------------------------------------------------------------------------
+
+    def transformation_currents(self, stress: float) -> dict[str, float]:
+        """Mf, Ms, As, Af currents (mA) at a tensile stress (MPa); sigma_ref gives the thesis's."""
+        t_amb = self.params["T_amb"]
+        s = max(stress, 0.0)
+        return {
+            point: math.sqrt(k * max(t0 + s / c - t_amb, 0.0))
+            for point, (k, t0, c) in self._calibration.items()
+        }
+
+    def _branches(self, stress: float) -> tuple[float, float, float, float]:
+        """(I_A, a_A, I_M, a_M): centre and slope of the heating and cooling sigmoids."""
+        cached = self._branches_cache
+        if cached is not None and cached[0] == stress:
+            return cached[1]
+        c = self.transformation_currents(stress)
+        heat_width = max(c["Af"] - c["As"], 1e-9)
+        cool_width = max(c["Ms"] - c["Mf"], 1e-9)
+        result = (
+            0.5 * (c["As"] + c["Af"]),
+            _LOGIT_99 / heat_width,
+            0.5 * (c["Ms"] + c["Mf"]),
+            _LOGIT_99 / cool_width,
+        )
+        self._branches_cache = (stress, result)
+        return result
+
+    def _modulus(self, x: float) -> float:
+        """Reuss mix of the phase moduli, MPa."""
+        p = self.params
+        return 1e3 / (x / p["E_A"] + (1.0 - x) / p["E_M"])
+
+    def _strain(self, x: float, force_ext: float) -> float:
+        p = self.params
+        stiffness = self._area_total * self._modulus(x)  # N per unit strain
+        stretch = 100.0 * force_ext / stiffness
+        spring = p["spring_rate"] * p["length"] / stiffness
+        return (p["strain_max"] * x - stretch) / (1.0 + spring)
+
+    def _stress(self, strain: float, force_ext: float) -> float:
+        p = self.params
+        displacement = strain * p["length"] / 100.0
+        force = self._dead_force + p["spring_rate"] * displacement + force_ext
+        return max(force, 0.0) / self._area_total
+
+    # --- dynamics -----------------------------------------------------------------------
+
+    def branch_targets(self, current: float, stress: float) -> tuple[float, float]:
+        """(x_h, x_c): the heating and cooling branch fractions at |current| and stress."""
+        i_a, a_a, i_m, a_m = self._branches(stress)
+        i = abs(current)
+        return _sigmoid(a_a * (i - i_a)), _sigmoid(a_m * (i - i_m))
+
+    def _advance(self, x: float, current: float, force_ext: float, h: float) -> float:
+        stress = self._stress(self._strain(x, force_ext), force_ext)
+        x_h, x_c = self.branch_targets(current, stress)
+        lo, hi = (x_h, x_c) if x_h <= x_c else (x_c, x_h)
+        if x < lo:
+            return min(lo, x + self._rate_up * h)
+        if x > hi:
+            return max(hi, x - self._rate_down * h)
+        return x
+
+    def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
+        current = inputs["current"]
+        force_ext = inputs.get("force_ext", 0.0)
+        x = self.x
+        if dt > 0.0:
+            if self.params["spring_rate"] == 0.0:
+                x = self._advance(x, current, force_ext, dt)
+            else:
+                n = max(1, math.ceil(dt / self.params["max_substep"] - 1e-9))
+                h = dt / n
+                for _ in range(n):
+                    x = self._advance(x, current, force_ext, h)
+            self.x = x
+        return self.outputs(current, force_ext)
+
+    def outputs(self, current: float, force_ext: float = 0.0) -> dict[str, float]:
+        p = self.params
+        x = self.x
+        strain = self._strain(x, force_ext)
+        r_m = self._R0 + p["R_slope"] * abs(current)
+        resistance = p["R_A"] + (r_m - p["R_A"]) * (1.0 - x)
+        amps = current * 1e-3
+        return {
+            "strain": strain,
+            "displacement": strain * p["length"] / 100.0,
+            "resistance": resistance,
+            "voltage": amps * resistance * p["length"] * 1e-3,
+            "power": amps * amps * resistance,
+            "austenite_fraction": x,
+            "stress": self._stress(strain, force_ext),
+        }
+
+
+def _check_order(p: Mapping[str, Any], low: str, high: str, why: str) -> None:
+    if not p[low] < p[high]:
+        raise ParameterError(f"{low} = {p[low]} must be below {high} = {p[high]} ({why})")

@@ -1,0 +1,102 @@
+"""The FMI face of the wire plant: its variable table, nothing else."""
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from .._runtime import ModelSlave, Variable
+from .model import DEFAULTS, SmaWire
+
+INF = float("inf")
+
+
+def _p(name: str, unit: str, description: str, **range_) -> Variable:
+    kind = "Integer" if isinstance(DEFAULTS[name], int) else "Real"
+    return Variable(name, "parameter", unit, description, DEFAULTS[name], type=kind, **range_)
+
+
+POSITIVE = {"min": 0.0, "min_open": True}
+NON_NEGATIVE = {"min": 0.0}
+
+VARIABLES = (
+    Variable(
+        "current", "input", "mA", "Current through the wire (heating depends on its magnitude)", 0.0
+    ),
+    Variable(
+        "force_ext",
+        "input",
+        "N",
+        "External tensile force on the wire end, added to dead weight and spring",
+        0.0,
+    ),
+    _p("length", "mm", "Wire length (each wire)", **POSITIVE),
+    _p("diameter", "mm", "Wire diameter", **POSITIVE),
+    _p("n_parallel", "1", "Identical wires sharing the load mechanically", min=1, max=1000),
+    _p("mass", "kg", "Dead-weight mass hung on the wire(s)", **NON_NEGATIVE),
+    _p(
+        "spring_rate", "N/mm", "Bias-spring rate; force rises as the wire contracts", **NON_NEGATIVE
+    ),
+    _p("spring_preload", "N", "Bias-spring force at zero contraction", **NON_NEGATIVE),
+    _p(
+        "strain_max",
+        "%",
+        "Max recoverable strain under a constant load",
+        min=0.0,
+        max=10.0,
+        min_open=True,
+    ),
+    _p("I_Mf", "mA", "Martensite finish current at sigma_ref (cooling branch 1 %)", **NON_NEGATIVE),
+    _p("I_Ms", "mA", "Martensite start current at sigma_ref (cooling branch 99 %)", **POSITIVE),
+    _p("I_As", "mA", "Austenite start current at sigma_ref (heating branch 1 %)", **NON_NEGATIVE),
+    _p("I_Af", "mA", "Austenite finish current at sigma_ref (heating branch 99 %)", **POSITIVE),
+    _p("sigma_ref", "MPa", "Stress at which I_Mf..I_Af were measured", **NON_NEGATIVE),
+    _p("rate_heat", "%/s", "Max strain rate while contracting (activation)", **POSITIVE),
+    _p("rate_cool", "%/s", "Max strain rate while relaxing", **POSITIVE),
+    _p("R_A", "Ohm/m", "Resistance per metre in austenite", **POSITIVE),
+    _p("R_max", "Ohm/m", "Martensite resistance per metre at I_As (loop maximum)", **POSITIVE),
+    _p(
+        "R_slope",
+        "Ohm/(m.mA)",
+        "Slope of the martensite resistance line vs current",
+        **NON_NEGATIVE,
+    ),
+    _p("E_M", "GPa", "Young's modulus of martensite", **POSITIVE),
+    _p("E_A", "GPa", "Young's modulus of austenite", **POSITIVE),
+    _p("T_Mf", "degC", "Stress-free martensite finish temperature (datasheet)", min=-273.15),
+    _p("T_Ms", "degC", "Stress-free martensite start temperature (datasheet)", min=-273.15),
+    _p("T_As", "degC", "Stress-free austenite start temperature (datasheet)", min=-273.15),
+    _p("T_Af", "degC", "Stress-free austenite finish temperature (datasheet)", min=-273.15),
+    _p("C_M", "MPa/K", "Clausius-Clapeyron slope of the martensite temperatures", **POSITIVE),
+    _p("C_A", "MPa/K", "Clausius-Clapeyron slope of the austenite temperatures", **POSITIVE),
+    _p("T_amb", "degC", "Ambient temperature of the heat balance", min=-273.15),
+    _p("x0", "1", "Initial austenite fraction", min=0.0, max=1.0),
+    _p(
+        "max_substep",
+        "s",
+        "Longest internal step when the load depends on the motion",
+        min=0.0,
+        max=1.0,
+        min_open=True,
+    ),
+    Variable("strain", "output", "%", "Contraction from the initial position, per wire length"),
+    Variable("displacement", "output", "mm", "Contraction of the wire end"),
+    Variable("resistance", "output", "Ohm/m", "Electrical resistance per metre of wire"),
+    Variable("voltage", "output", "V", "Voltage across one wire, V = I R L"),
+    Variable("power", "output", "W/m", "Joule heating power per metre of wire, P = I^2 R"),
+    Variable("austenite_fraction", "output", "1", "Austenite fraction x (0 cold, 1 hot)"),
+    Variable("stress", "output", "MPa", "Tensile stress in each wire (0 when slack)"),
+)
+
+
+class SmaWireSlave(ModelSlave):
+    """Ni-Ti Flexinol 200 HT wire: current in; strain, resistance, voltage, power out."""
+
+    description = (
+        "SMA (Ni-Ti Flexinol 200 HT) wire plant after the 2009 METU linear SMA actuator "
+        "thesis: hysteretic, rate-limited austenite fraction driven by current, with "
+        "stress-dependent transformation currents. Requires Python 3 (standard library only)."
+    )
+    model_class = SmaWire
+    variables = VARIABLES
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+
+FMU_CLASSES = {"SmaWire": SmaWireSlave}
