@@ -1,0 +1,177 @@
+"""The thesis's open-loop characterisation (spec 3) run on the wire FMU through fmpy.
+
+A triangular current ramp 0 -> peak -> 0 mA at 0.22 mA/s under a constant load; strain,
+resistance and power are recorded against current and split into heating and cooling
+branches. The same run feeds the plots, the acceptance tests and (later) the inverse-model
+fits. The plant is quasi-static on this ramp (0.22 mA/s is far below its rate limits), so a
+0.1 s communication step resolves the curves to 0.022 mA.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import simulate_fmu
+from fmpy.util import write_csv
+
+from .fmi_host import rearm_logger_proxy
+from .fmu_log import FmuLog
+
+PEAK_MA = 610.0  # spec 3
+RAMP_RATE_MA_PER_S = 0.22  # spec 3
+OUTPUTS = (
+    "current",
+    "strain",
+    "displacement",
+    "resistance",
+    "voltage",
+    "power",
+    "austenite_fraction",
+    "stress",
+)
+
+# Thesis polynomials (spec 2.1), used to check the plant, not inside it.
+INVERSE_POWER = (-0.08932, 2.035, -18.82, 128.7, 68.97)  # C(mA) from P(W/m), highest first
+STRAIN_TO_RESISTANCE = (0.235, -1.84, 5.49, -7.77, 3.37, 28.4)  # R(Ohm/m) from strain(%)
+
+
+class SimulationError(RuntimeError):
+    pass
+
+
+def triangle(peak_mA: float = PEAK_MA, rate: float = RAMP_RATE_MA_PER_S) -> np.ndarray:
+    """The input signal of the ramp as an fmpy input table (linearly interpolated)."""
+    t_peak = peak_mA / rate
+    return np.array(
+        [(0.0, 0.0, 0.0), (t_peak, peak_mA, 0.0), (2.0 * t_peak, 0.0, 0.0)],
+        dtype=[("time", np.float64), ("current", np.float64), ("force_ext", np.float64)],
+    )
+
+
+def run_ramp(
+    fmu: Path,
+    parameters: dict[str, float] | None = None,
+    peak_mA: float = PEAK_MA,
+    rate: float = RAMP_RATE_MA_PER_S,
+    step: float = 0.1,
+) -> np.ndarray:
+    """Simulate the ramp through fmpy and return fmpy's result table (time + OUTPUTS)."""
+    signal = triangle(peak_mA, rate)
+    log = FmuLog()
+    try:
+        return simulate_fmu(
+            str(fmu),
+            start_values=dict(parameters or {}),
+            input=signal,
+            output=list(OUTPUTS),
+            stop_time=float(signal["time"][-1]),
+            output_interval=step,
+            debug_logging=True,
+            logger=log,
+        )
+    except Exception as exc:  # fmpy raises plain Exceptions for FMI failures
+        detail = log.first_error() or str(exc)
+        raise SimulationError(f"{fmu}: {detail}") from exc
+    finally:
+        rearm_logger_proxy()  # simulate_fmu's logger dies with the call
+
+
+@dataclass(frozen=True)
+class Branches:
+    """Index masks of the heating (current rising) and cooling parts of a ramp result."""
+
+    heating: np.ndarray
+    cooling: np.ndarray
+
+    @classmethod
+    def of(cls, result: np.ndarray) -> "Branches":
+        peak = int(np.argmax(result["current"]))
+        index = np.arange(len(result))
+        return cls(index <= peak, index > peak)
+
+
+def current_at_fraction(result: np.ndarray, mask: np.ndarray, fraction: float) -> float:
+    """Current where the strain on one branch crosses `fraction` of its maximum."""
+    strain = result["strain"][mask]
+    current = result["current"][mask]
+    level = fraction * result["strain"].max()
+    order = np.argsort(strain, kind="stable")
+    return float(np.interp(level, strain[order], current[order]))
+
+
+def summary(result: np.ndarray) -> dict[str, float]:
+    """The characterisation numbers the thesis quotes, measured on one ramp."""
+    b = Branches.of(result)
+    resistance = result["resistance"]
+    return {
+        "max strain (%)": float(result["strain"].max()),
+        "half-strain current, heating (mA)": current_at_fraction(result, b.heating, 0.5),
+        "half-strain current, cooling (mA)": current_at_fraction(result, b.cooling, 0.5),
+        "max resistance (Ohm/m)": float(resistance.max()),
+        "min resistance (Ohm/m)": float(resistance.min()),
+        "resistance at 0 mA (Ohm/m)": float(resistance[0]),
+        "max power (W/m)": float(result["power"].max()),
+    }
+
+
+def write_results(result: np.ndarray, csv_path: Path) -> None:
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    write_csv(str(csv_path), result)
+
+
+def plot(result: np.ndarray, png_path: Path, title: str) -> None:
+    """Strain, resistance and power against current (heating and cooling), and R vs strain."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    b = Branches.of(result)
+    current = result["current"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    panels = [
+        (axes[0, 0], "strain", "strain (%)"),
+        (axes[0, 1], "resistance", "resistance per length (Ohm/m)"),
+        (axes[1, 0], "power", "power per length (W/m)"),
+    ]
+    for ax, name, label in panels:
+        ax.plot(current[b.heating], result[name][b.heating], color="tab:red", label="heating")
+        ax.plot(current[b.cooling], result[name][b.cooling], color="tab:blue", label="cooling")
+        ax.set_xlabel("current (mA)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    power = np.linspace(0.0, float(result["power"].max()), 200)
+    axes[1, 0].plot(
+        np.polyval(INVERSE_POWER, power), power, "k--", lw=1, label="thesis inverse polynomial"
+    )
+    axes[0, 0].legend()
+    axes[1, 0].legend()
+    ax = axes[1, 1]
+    ax.plot(
+        result["strain"][b.heating],
+        result["resistance"][b.heating],
+        color="tab:red",
+        label="heating",
+    )
+    ax.plot(
+        result["strain"][b.cooling],
+        result["resistance"][b.cooling],
+        color="tab:blue",
+        label="cooling",
+    )
+    strain = np.linspace(0.0, float(result["strain"].max()), 200)
+    ax.plot(
+        strain,
+        np.polyval(STRAIN_TO_RESISTANCE, strain),
+        "k--",
+        lw=1,
+        label="thesis strain-resistance polynomial",
+    )
+    ax.set_xlabel("strain (%)")
+    ax.set_ylabel("resistance per length (Ohm/m)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.suptitle(title)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)

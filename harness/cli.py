@@ -1,0 +1,149 @@
+"""`sma-cosim`: the command line. Errors print one line naming what is at fault and exit 1;
+`--debug` shows the traceback instead."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from .paths import DIST_FMUS
+
+
+class UsageError(Exception):
+    """A bad command-line value: reported as one line, exit status 2."""
+
+
+def _parse_assignment(text: str, known: dict[str, object]) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise UsageError(f"--set {text!r}: expected NAME=VALUE")
+    if name not in known:
+        raise UsageError(f"--set {text!r}: unknown parameter {name!r}; see `fmpy info` for names")
+    try:
+        number = float(value)
+    except ValueError:
+        raise UsageError(f"--set {text!r}: value {value!r} is not a number") from None
+    return name, number
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from .build import build_all
+
+    for path in build_all(Path(args.out), only=args.only or None):
+        print(f"built {path}")
+    return 0
+
+
+def _wire_fmu(path: str | None) -> Path:
+    if path is not None:
+        fmu = Path(path)
+        if not fmu.is_file():
+            raise UsageError(f"--fmu {path}: no such file")
+        return fmu
+    fmu = DIST_FMUS / "SmaWire.fmu"
+    if not fmu.is_file():
+        from .build import build_all
+
+        build_all(DIST_FMUS, only=["SmaWire"])
+        print(f"built {fmu}")
+    return fmu
+
+
+def cmd_characterise(args: argparse.Namespace) -> int:
+    from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, LOAD_CASES_KG
+
+    from . import characterisation as ch
+
+    parameters: dict[str, float] = {}
+    if args.load == "spring":
+        parameters.update(BIAS_SPRING)
+    else:
+        parameters["mass"] = LOAD_CASES_KG[int(args.load)]
+    for text in args.set:
+        name, value = _parse_assignment(text, DEFAULTS)
+        parameters[name] = value
+    fmu = _wire_fmu(args.fmu)
+    result = ch.run_ramp(fmu, parameters, peak_mA=args.peak_mA, step=args.step)
+    out = Path(args.out)
+    stem = f"characterisation_{args.load}{'MPa' if args.load != 'spring' else ''}"
+    ch.write_results(result, out / f"{stem}.csv")
+    title = (
+        f"SmaWire ramp 0-{args.peak_mA:g}-0 mA at {ch.RAMP_RATE_MA_PER_S} mA/s, load {args.load}"
+        + (" MPa" if args.load != "spring" else " (bias spring)")
+    )
+    ch.plot(result, out / f"{stem}.png", title)
+    reference = {}
+    if args.load == "140" and not args.set:
+        d = DEFAULTS
+        reference = {
+            "max strain (%)": d["strain_max"],
+            "half-strain current, heating (mA)": (d["I_As"] + d["I_Af"]) / 2,
+            "half-strain current, cooling (mA)": (d["I_Ms"] + d["I_Mf"]) / 2,
+            "max resistance (Ohm/m)": d["R_max"],
+            "min resistance (Ohm/m)": d["R_A"],
+        }
+    print(f"{'quantity':36s} {'simulated':>10s} {'thesis':>10s}")
+    for key, value in ch.summary(result).items():
+        ref = f"{reference[key]:10.2f}" if key in reference else f"{'':10s}"
+        print(f"{key:36s} {value:10.3f} {ref}")
+    print(f"wrote {out / (stem + '.csv')} and {out / (stem + '.png')}")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sma-cosim",
+        description="FMI/SSP co-simulation of the thesis's SMA wire actuator loops.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("build", help="build every FMU under fmus/ into dist/fmus/")
+    p.add_argument("--out", default=str(DIST_FMUS), help="output folder (default dist/fmus)")
+    p.add_argument("--only", nargs="*", metavar="NAME", help="model identifiers to build")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser(
+        "characterise",
+        help="run the thesis ramp characterisation on the wire FMU (CSV + PNG)",
+    )
+    p.add_argument("--fmu", help="wire FMU (default dist/fmus/SmaWire.fmu, built if missing)")
+    p.add_argument(
+        "--load",
+        choices=["90", "140", "210", "spring"],
+        default="140",
+        help="dead weight for 90/140/210 MPa, or the bias spring (default 140)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a wire parameter (repeatable)",
+    )
+    p.add_argument("--peak-mA", type=float, default=610.0, help="ramp peak current (mA)")
+    p.add_argument("--step", type=float, default=0.1, help="communication step (s)")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=cmd_characterise)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("sma-cosim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        code = 2 if isinstance(exc, UsageError) else 1
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"sma-cosim {args.command}: error: {message}", file=sys.stderr)
+        return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

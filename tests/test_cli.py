@@ -1,0 +1,39 @@
+"""`sma-cosim` end to end: outputs written, and one-line errors with non-zero exits."""
+
+import csv
+
+from harness.cli import main
+
+
+def test_characterise_writes_csv_png_and_a_summary(wire_fmu, tmp_path, capsys):
+    rc = main(["characterise", "--fmu", str(wire_fmu), "--step", "2", "--out", str(tmp_path)])
+    assert rc == 0
+    csv_path = tmp_path / "characterisation_140MPa.csv"
+    png_path = tmp_path / "characterisation_140MPa.png"
+    assert png_path.stat().st_size > 10_000
+    with csv_path.open() as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0][:4] == ["time", "current", "strain", "displacement"]
+    # the ramp's peak, to within one 2 s step of the 0.22 mA/s slope
+    assert 610.0 - 0.22 * 2 <= max(float(r[1]) for r in rows[1:]) <= 610.0
+    out = capsys.readouterr().out
+    assert "max strain (%)" in out and "thesis" in out
+
+
+def test_bad_parameter_value_is_one_line_naming_it_and_exit_1(wire_fmu, tmp_path, capsys):
+    rc = main(
+        ["characterise", "--fmu", str(wire_fmu), "--set", "length=-5", "--out", str(tmp_path)]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1
+    assert len(err) == 1
+    assert "SmaWire.fmu" in err[0] and "parameter length = -5.0 mm" in err[0]
+
+
+def test_unknown_parameter_and_non_number_are_usage_errors(wire_fmu, tmp_path, capsys):
+    assert main(["characterise", "--fmu", str(wire_fmu), "--set", "lenght=5"]) == 2
+    assert "unknown parameter 'lenght'" in capsys.readouterr().err
+    assert main(["characterise", "--fmu", str(wire_fmu), "--set", "length=abc"]) == 2
+    assert "'abc' is not a number" in capsys.readouterr().err
+    assert main(["characterise", "--fmu", str(tmp_path / "missing.fmu")]) == 2
+    assert "missing.fmu: no such file" in capsys.readouterr().err
