@@ -5,6 +5,15 @@ Run-time code here uses the Python standard library only: it ships inside every 
 
 from .model import Model, ModelError
 from .slave import ModelSlave
-from .variables import ParameterError, Variable
+from .variables import NON_NEGATIVE, POSITIVE, ParameterError, Variable, parameter
 
-__all__ = ["Model", "ModelError", "ModelSlave", "ParameterError", "Variable"]
+__all__ = [
+    "NON_NEGATIVE",
+    "POSITIVE",
+    "Model",
+    "ModelError",
+    "ModelSlave",
+    "ParameterError",
+    "Variable",
+    "parameter",
+]

@@ -36,6 +36,12 @@ from .variables import ParameterError, Variable, describe_failure
 
 _PYTHONFMU_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
+#: What every FMU needs at run time, stated in its model description.
+REQUIREMENTS = (
+    "Runs inside a Python 3.10+ process (pythonfmu 0.7 binary); "
+    "standard library only, no third-party packages."
+)
+
 
 class ModelSlave(Fmi2Slave):
     """Base class of every FMU in this project; subclasses only declare.
@@ -249,6 +255,7 @@ class ModelSlave(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         root = super().to_xml(model_options or {})
         root.set("guid", f"{{{self._build_guid()}}}")
+        root.set("description", f"{root.get('description', '').strip()} {REQUIREMENTS}".strip())
         by_name = {v.name: v for v in self.variables}
         for element in root.iter("ScalarVariable"):
             var = by_name[element.get("name")]

@@ -1,6 +1,7 @@
 """The declarative variable table: one `Variable` per FMI variable, with its allowed range."""
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from .units import UNITS
@@ -92,3 +93,17 @@ class Variable:
 
 def describe_failure(var: Variable, value: object, reason: str) -> str:
     return f"{var.causality} {var.name} = {value!r} {var.unit}: {reason}"
+
+
+#: Common allowed ranges for `Variable(..., **POSITIVE)`.
+POSITIVE = {"min": 0.0, "min_open": True}
+NON_NEGATIVE = {"min": 0.0}
+
+
+def parameter(
+    defaults: Mapping[str, object], name: str, unit: str, description: str, **range_
+) -> Variable:
+    """A parameter whose start value and FMI type come from a model's DEFAULTS entry."""
+    value = defaults[name]
+    kind = "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else "Real"
+    return Variable(name, "parameter", unit, description, value, type=kind, **range_)

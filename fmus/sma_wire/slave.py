@@ -2,19 +2,13 @@
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from .._runtime import ModelSlave, Variable
+from .._runtime import NON_NEGATIVE, POSITIVE, ModelSlave, Variable, parameter
 from .model import DEFAULTS, SmaWire
-
-INF = float("inf")
 
 
 def _p(name: str, unit: str, description: str, **range_) -> Variable:
-    kind = "Integer" if isinstance(DEFAULTS[name], int) else "Real"
-    return Variable(name, "parameter", unit, description, DEFAULTS[name], type=kind, **range_)
+    return parameter(DEFAULTS, name, unit, description, **range_)
 
-
-POSITIVE = {"min": 0.0, "min_open": True}
-NON_NEGATIVE = {"min": 0.0}
 
 VARIABLES = (
     Variable(
@@ -92,7 +86,7 @@ class SmaWireSlave(ModelSlave):
     description = (
         "SMA (Ni-Ti Flexinol 200 HT) wire plant after the 2009 METU linear SMA actuator "
         "thesis: hysteretic, rate-limited austenite fraction driven by current, with "
-        "stress-dependent transformation currents. Requires Python 3 (standard library only)."
+        "stress-dependent transformation currents."
     )
     model_class = SmaWire
     variables = VARIABLES
