@@ -25,6 +25,7 @@ from pathlib import Path
 from fmpy.validation import validate_fmu
 from pythonfmu.builder import FmuBuilder
 
+from .design_checks import CHECKS, DesignCheckError
 from .paths import DIST_FMUS, FMU_SOURCES
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -105,6 +106,12 @@ def build_fmu(src: FmuSource, dest_dir: Path = DIST_FMUS) -> Path:
     problems = validate_fmu(str(target))
     if problems:
         raise BuildError(f"{target}: fmpy validation failed: " + "; ".join(problems))
+    check = CHECKS.get(src.identifier)
+    if check is not None:
+        try:
+            check()
+        except DesignCheckError as exc:
+            raise BuildError(f"{target}: {exc}") from exc
     return target
 
 

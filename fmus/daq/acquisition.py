@@ -1,0 +1,170 @@
+"""The data acquisition (spec 4): what the controller sees of the wire.
+
+Channels, sampled together at `sample_rate` (100 Hz), each through a `adc_bits` (16) ADC over
++-range: wire voltage (through an optional divider), shunt voltage `I * R_shunt` (the
+current), LVDT voltage `lvdt_gain * displacement`. Gaussian noise is added before the ADC;
+the current channel is by far the noisiest (default 2 mV on the shunt against 0.2 mV on the
+others: 100 times the noise power), as in the thesis. Then the thesis signal chains, in its
+order:
+
+- resistance: V / I per sample -> low-pass -> / length (Ohm/m). Below `min_current` the
+  quotient is undefined: the last valid sample is held (before the first valid one,
+  `resistance_start`, the cold wire's 28.19 Ohm/m), so the output is never NaN or inf;
+- power: V * I per sample -> low-pass -> / length (W/m);
+- strain: displacement -> low-pass -> minus the first filtered sample -> / length (%);
+- current and voltage: low-passed measured values.
+
+Sampling is a sample-and-hold on the DAQ's own clock: sample k is taken at k / sample_rate
+after the start with the input values held at that instant, and the outputs change only
+when a sample is taken, so a 1 ms and a 10 ms communication step give the same samples. The
+low-pass is a Butterworth (order 3, 5 Hz) designed with the bilinear transform and started
+in the steady state of the first sample.
+"""
+
+from collections.abc import Mapping
+from typing import Any
+
+from .._runtime import Model, ParameterError
+from .filters import butter_lowpass, filter_step, settle
+from .noise import GaussianNoise
+
+DEFAULTS: dict[str, Any] = {
+    "wire_length": 100.0,  # mm
+    "shunt_resistance": 1.0,  # Ohm
+    "sample_rate": 100.0,  # Hz
+    "adc_bits": 16,
+    "range_voltage": 10.0,  # V, symmetric, NI 6036E
+    "range_shunt": 5.0,  # V
+    "range_lvdt": 10.0,  # V
+    "lvdt_gain": 1.0,  # V/mm: 10 V full scale over 10 mm, 0.3 um per ADC code
+    "voltage_divider": 1.0,  # wire voltage / ADC voltage
+    "noise": True,
+    "noise_voltage": 2e-4,  # V rms at the ADC input
+    "noise_shunt": 2e-3,  # V rms
+    "noise_lvdt": 2e-4,  # V rms
+    "seed": 1,
+    "filter_order": 3,
+    "cutoff": 5.0,  # Hz
+    "min_current": 10.0,  # mA, below it V/I is not computed
+    "resistance_start": 28.19,  # Ohm/m, held until the first valid V/I sample
+}
+
+CHANNELS = ("resistance", "power", "displacement", "current", "voltage")
+
+
+class Acquisition(Model):
+    state_fields = (
+        "elapsed",
+        "samples",
+        "started",
+        "origin",
+        "last_resistance",
+        "rng_state",
+        "rng_spare",
+        "registers",
+        "held",
+        "clipped",
+    )
+
+    def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
+        p = {**DEFAULTS, **(params or {})}
+        unknown = set(p) - set(DEFAULTS)
+        if unknown:
+            raise ParameterError(f"unknown DAQ parameter(s): {sorted(unknown)}")
+        if not p["cutoff"] < p["sample_rate"] / 2.0:
+            raise ParameterError(
+                f"cutoff = {p['cutoff']} Hz must be below half the sample_rate "
+                f"({p['sample_rate']} Hz / 2)"
+            )
+        self._b, self._a = butter_lowpass(p["filter_order"], p["cutoff"], p["sample_rate"])
+        self._period = 1.0 / p["sample_rate"]
+        self._tolerance = 1e-6 * self._period
+        self._length_m = p["wire_length"] * 1e-3
+        self._adc = {
+            name: (2.0 * p[f"range_{name}"] / 2 ** p["adc_bits"], 2 ** (p["adc_bits"] - 1))
+            for name in ("voltage", "shunt", "lvdt")
+        }
+        super().__init__(p, log)
+
+    def reset(self) -> None:
+        self.elapsed = 0.0  # s since the start, on the DAQ's own clock
+        self.samples = 0  # samples taken
+        self.started = False
+        self.origin = 0.0  # mm, first filtered displacement
+        self.last_resistance = self.params["resistance_start"] * self._length_m  # Ohm
+        noise = GaussianNoise(int(self.params["seed"]))
+        self.rng_state, self.rng_spare = noise.state, noise.spare
+        self.registers = {name: [0.0] * (len(self._a) - 1) for name in CHANNELS}
+        self.held = {name: 0.0 for name in CHANNELS}
+        self.held["resistance"] = self.last_resistance
+        self.clipped = []
+
+    def _convert(self, channel: str, volts: float) -> float:
+        lsb, half = self._adc[channel]
+        code = round(volts / lsb)
+        if code >= half or code < -half:
+            if channel not in self.clipped:
+                self.clipped.append(channel)
+                self.warn(
+                    f"ADC channel {channel} clipped at +-{self.params[f'range_{channel}']} V; "
+                    "raise its range (or the voltage divider)"
+                )
+            code = max(-half, min(half - 1, code))
+        return code * lsb
+
+    def _sample(self, inputs: Mapping[str, float], noise: GaussianNoise) -> None:
+        p = self.params
+        shunt_v = inputs["wire_current"] * 1e-3 * p["shunt_resistance"]
+        wire_v = inputs["wire_voltage"] / p["voltage_divider"]
+        lvdt_v = inputs["wire_displacement"] * p["lvdt_gain"]
+        if p["noise"]:
+            wire_v += p["noise_voltage"] * noise.gauss()
+            shunt_v += p["noise_shunt"] * noise.gauss()
+            lvdt_v += p["noise_lvdt"] * noise.gauss()
+        volts = self._convert("voltage", wire_v) * p["voltage_divider"]
+        amps = self._convert("shunt", shunt_v) / p["shunt_resistance"]
+        millimetres = self._convert("lvdt", lvdt_v) / p["lvdt_gain"]
+        if abs(amps) * 1e3 >= p["min_current"]:
+            self.last_resistance = volts / amps
+        raw = {
+            "resistance": self.last_resistance,
+            "power": volts * amps,
+            "displacement": millimetres,
+            "current": amps * 1e3,
+            "voltage": volts,
+        }
+        b, a, registers = self._b, self._a, self.registers
+        if not self.started:
+            for name in CHANNELS:
+                registers[name] = settle(b, a, raw[name])
+        for name in CHANNELS:
+            self.held[name] = filter_step(b, a, registers[name], raw[name])
+        if not self.started:
+            self.origin = self.held["displacement"]
+            self.started = True
+        self.held["resistance_raw"] = raw["resistance"]
+
+    def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
+        if dt > 0.0:
+            noise = GaussianNoise(0)
+            noise.state, noise.spare = self.rng_state, self.rng_spare
+            end = self.elapsed + dt
+            while self.samples * self._period < end - self._tolerance:
+                self._sample(inputs, noise)
+                self.samples += 1
+            self.elapsed = end
+            self.rng_state, self.rng_spare = noise.state, noise.spare
+        return self.outputs()
+
+    def outputs(self) -> dict[str, float]:
+        held, length = self.held, self._length_m
+        displacement = held["displacement"] - self.origin
+        return {
+            "strain": 100.0 * displacement / self.params["wire_length"],
+            "resistance": held["resistance"] / length,
+            "resistance_raw": held.get("resistance_raw", held["resistance"]) / length,
+            "power": held["power"] / length,
+            "displacement": displacement,
+            "current": held["current"],
+            "voltage": held["voltage"],
+        }

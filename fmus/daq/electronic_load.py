@@ -1,0 +1,95 @@
+"""The electronic load (spec 4): how a current command becomes the current in the wire.
+
+Chain: driver gain `V(mV) = 0.20029 I(mA) - 2.2359` (the bench's linear fit) -> the DAQ's
+16-bit analogue output over +-10 V (quantised to the nearest code) -> the load's control law,
+the inverse of the driver gain scaled by (1 + gain_error) (the load's +-1 % accuracy class)
+-> a unit-gain second-order lag (the load and supply dynamics; 8 Hz, damping 0.7 by default,
+a 4.6 % overshoot on a step, a *design choice*: the thesis gives no numbers, only that these
+dynamics cause the overshoot it saw with power feed-forward) -> limits: the load only sinks
+current (>= 0), and the supply (32 V, 2 A) cannot push more than
+`V_supply / (R_wire + R_shunt)` through the wire and the 1 Ohm shunt, so the wire's present
+resistance is an input. An open-circuit fault input forces the current to 0 and resets the
+lag; its onset and clearing are logged.
+"""
+
+from collections.abc import Mapping
+from typing import Any
+
+from .._runtime import Model, ParameterError
+from .second_order import SecondOrderLag
+
+DEFAULTS: dict[str, Any] = {
+    "driver_gain": 0.20029,  # mV per mA
+    "driver_offset": -2.2359,  # mV
+    "dac_bits": 16,
+    "dac_range": 10.0,  # V, symmetric
+    "gain_error": 0.0,  # relative, +-1 % class
+    "natural_frequency": 8.0,  # Hz
+    "damping": 0.7,
+    "supply_voltage": 32.0,  # V
+    "supply_current_limit": 2000.0,  # mA
+    "shunt_resistance": 1.0,  # Ohm
+    "wire_length": 100.0,  # mm
+}
+
+
+class ElectronicLoad(Model):
+    state_fields = ("current", "rate", "open")
+
+    def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
+        p = {**DEFAULTS, **(params or {})}
+        unknown = set(p) - set(DEFAULTS)
+        if unknown:
+            raise ParameterError(f"unknown electronic-load parameter(s): {sorted(unknown)}")
+        self._lsb = 2.0 * p["dac_range"] / 2 ** p["dac_bits"]  # V per code
+        self._max_code = 2 ** (p["dac_bits"] - 1) - 1
+        self._lag = SecondOrderLag(p["natural_frequency"], p["damping"])
+        super().__init__(p, log)
+
+    def reset(self) -> None:
+        self.current = 0.0  # mA
+        self.rate = 0.0  # mA/s
+        self.open = False
+
+    def control_voltage(self, command_mA: float) -> float:
+        """The DAC's output (V) for a current command: driver gain, then quantisation."""
+        p = self.params
+        volts = (p["driver_gain"] * command_mA + p["driver_offset"]) * 1e-3
+        code = max(-self._max_code - 1, min(self._max_code, round(volts / self._lsb)))
+        return code * self._lsb
+
+    def setpoint(self, control_voltage: float) -> float:
+        """The current (mA) the load regulates to for a control voltage (before limits)."""
+        p = self.params
+        ideal = (control_voltage * 1e3 - p["driver_offset"]) / p["driver_gain"]
+        return ideal * (1.0 + p["gain_error"])
+
+    def current_limit(self, resistance_per_m: float) -> float:
+        """Most current (mA) the supply can push through wire and shunt."""
+        p = self.params
+        ohms = max(resistance_per_m, 0.0) * p["wire_length"] * 1e-3 + p["shunt_resistance"]
+        return min(p["supply_current_limit"], 1e3 * p["supply_voltage"] / ohms)
+
+    def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
+        volts = self.control_voltage(inputs["current_command"])
+        limit = self.current_limit(inputs["wire_resistance"])
+        target = min(max(self.setpoint(volts), 0.0), limit)
+        is_open = bool(inputs.get("open_circuit", False))
+        if is_open != self.open:
+            self.warn(
+                "open-circuit fault: current forced to 0 mA"
+                if is_open
+                else "open-circuit fault cleared: current resumes from 0 mA"
+            )
+            self.open = is_open
+            self.current, self.rate = 0.0, 0.0
+        if dt > 0.0 and not is_open:
+            self.current, self.rate = self._lag.advance(self.current, self.rate, target, dt)
+        flowing = 0.0 if is_open else min(max(self.current, 0.0), limit)
+        return {"current": flowing, "control_voltage": volts, "current_limit": limit}
+
+
+def quantisation_step_mA(params: Mapping[str, Any] | None = None) -> float:
+    """The current (mA) of one DAC code: the resolution of the actuation path."""
+    p = {**DEFAULTS, **(params or {})}
+    return 2.0 * p["dac_range"] / 2 ** p["dac_bits"] * 1e3 / p["driver_gain"]
