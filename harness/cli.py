@@ -90,6 +90,35 @@ def cmd_characterise(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_noise(args: argparse.Namespace) -> int:
+    from . import bench
+
+    fmu_dir = Path(args.fmus)
+    needed = ("ElectronicLoad", "SmaWire", "Daq")
+    missing = [n for n in needed if not (fmu_dir / f"{n}.fmu").is_file()]
+    if missing:
+        from .build import build_all
+
+        for path in build_all(fmu_dir, only=missing):
+            print(f"built {path}")
+    results = {
+        c: bench.run_bench(fmu_dir, c, args.stop, daq={"seed": args.seed}) for c in args.currents
+    }
+    out = Path(args.out)
+    png = out / "daq_resistance_noise.png"
+    bench.plot_noise(results, args.settle, png)
+    print(f"{'current (mA)':>12s} {'R std/span':>11s} {'P std/span':>11s} {'ratio':>7s}")
+    for command, result in results.items():
+        f = bench.noise_figures(result, args.settle)
+        ratio = f["resistance std / span"] / f["power std / span"]
+        print(
+            f"{command:12g} {f['resistance std / span']:11.5f} "
+            f"{f['power std / span']:11.5f} {ratio:7.1f}"
+        )
+    print(f"wrote {png}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sma-cosim",
@@ -125,6 +154,25 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=0.1, help="communication step (s)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.set_defaults(func=cmd_characterise)
+
+    p = sub.add_parser(
+        "bench-noise",
+        help="hold constant currents through load, wire and DAQ; plot raw vs filtered R",
+    )
+    p.add_argument(
+        "--currents",
+        type=float,
+        nargs="+",
+        default=[100.0, 400.0],
+        metavar="MA",
+        help="commanded currents (default 100 400)",
+    )
+    p.add_argument("--stop", type=float, default=20.0, help="seconds per current")
+    p.add_argument("--settle", type=float, default=15.0, help="seconds left out of the plot")
+    p.add_argument("--seed", type=int, default=1, help="DAQ noise seed")
+    p.add_argument("--fmus", default=str(DIST_FMUS), help="FMU folder (built if missing)")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=cmd_bench_noise)
     return parser
 
 

@@ -1,76 +1,14 @@
-"""The built wire FMU through fmpy: compliance, the thesis characterisation, error handling,
-state handling and instance independence."""
+"""The built wire FMU through fmpy: the thesis characterisation, error handling, state
+handling and instance independence (compliance: test_fmus_compliance.py)."""
 
-import ast
 import math
-import subprocess
-import sys
-import zipfile
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
-from fmpy.validation import validate_fmu
 
 from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, LOAD_CASES_KG
 from harness import characterisation as ch
 from harness.fmi_host import FmuCallError, SlaveInstance
-
-
-def test_fmu_passes_fmpy_validation(wire_fmu):
-    assert validate_fmu(str(wire_fmu)) == []
-
-
-def test_model_description_declares_units_descriptions_and_structure(wire_fmu):
-    md = read_model_description(str(wire_fmu))
-    units = {u.name for u in md.unitDefinitions}
-    for v in md.modelVariables:
-        assert v.description, v.name
-        if v.type == "Real":
-            assert v.unit in units, v.name
-    outputs = {v.name for v in md.modelVariables if v.causality == "output"}
-    assert {u.variable.name for u in md.outputs} == outputs
-    assert {u.variable.name for u in md.initialUnknowns} == outputs
-    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    assert float(md.defaultExperiment.stepSize) == 0.01
-
-
-def test_fmpy_cli_info_and_simulate_work_with_the_default_experiment(wire_fmu, tmp_path):
-    info = subprocess.run(
-        [sys.executable, "-m", "fmpy.cli", "info", str(wire_fmu)],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    assert "SmaWire" in info.stdout
-    out = tmp_path / "out.csv"
-    subprocess.run(
-        [sys.executable, "-m", "fmpy.cli", "simulate", str(wire_fmu), "--output-file", str(out)],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    lines = out.read_text().splitlines()
-    assert lines[0].startswith('"time","strain"')
-    assert len(lines) == 1 + 1001  # 0..10 s at 0.01 s
-    assert simulate_fmu(str(wire_fmu))["time"][-1] == pytest.approx(10.0)
-
-
-def test_bundled_sources_use_only_the_standard_library_and_their_own_package(wire_fmu):
-    allowed = set(sys.stdlib_module_names) | {"pythonfmu", "_smacosim_SmaWire"}
-    with zipfile.ZipFile(wire_fmu) as zf:
-        sources = [n for n in zf.namelist() if n.endswith(".py") and "/pythonfmu/" not in n]
-        assert "resources/_smacosim_SmaWire/sma_wire/model.py" in sources
-        for name in sources:
-            for node in ast.walk(ast.parse(zf.read(name))):
-                if isinstance(node, ast.Import):
-                    roots = [a.name.split(".")[0] for a in node.names]
-                elif isinstance(node, ast.ImportFrom) and node.level == 0:
-                    roots = [node.module.split(".")[0]]
-                else:
-                    continue
-                assert set(roots) <= allowed, f"{name} imports {roots}"
-
 
 # --- the thesis characterisation (spec 3) at 140 MPa, through fmpy ---------------------
 
