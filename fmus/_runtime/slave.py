@@ -261,19 +261,20 @@ class ModelSlave(Fmi2Slave):
             var = by_name[element.get("name")]
             typed = element[0]
             if var.type in ("Real", "Integer"):
-                if var.type == "Real":
+                if var.type == "Real" and var.unit:
                     typed.set("unit", var.unit)
                 if math.isfinite(var.min) and not var.min_open:
                     typed.set("min", _number(var.min, var.type))
                 if math.isfinite(var.max) and not var.max_open:
                     typed.set("max", _number(var.max, var.type))
-        used = sorted({v.unit for v in self.variables if v.type == "Real"})
+        used = sorted({v.unit for v in self.variables if v.type == "Real" and v.unit})
         definitions = Element("UnitDefinitions")
         for name in used:
             unit = SubElement(definitions, "Unit", name=name)
             SubElement(unit, "BaseUnit", base_unit_attributes(name))
-        cosim = root.find("CoSimulation")
-        root.insert(list(root).index(cosim) + 1, definitions)
+        if used:  # the schema wants at least one Unit in a UnitDefinitions element
+            cosim = root.find("CoSimulation")
+            root.insert(list(root).index(cosim) + 1, definitions)
         structure = root.find("ModelStructure")
         structure.clear()
         indices = [str(i + 1) for i, v in enumerate(self.variables) if v.causality == "output"]

@@ -40,7 +40,7 @@ class Variable:
             raise ValueError(f"{self.name}: causality {self.causality!r} not in {CAUSALITIES}")
         if self.type not in TYPES:
             raise ValueError(f"{self.name}: type {self.type!r} not in {TYPES}")
-        if self.unit not in UNITS:
+        if self.unit and self.unit not in UNITS:  # "" = set by the loop (%, Ohm/m, W/m)
             raise ValueError(f"{self.name}: unit {self.unit!r} has no definition in units.py")
         if not self.description:
             raise ValueError(f"{self.name}: every variable needs a description")
@@ -105,5 +105,6 @@ def parameter(
 ) -> Variable:
     """A parameter whose start value and FMI type come from a model's DEFAULTS entry."""
     value = defaults[name]
-    kind = "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else "Real"
+    kinds = ((bool, "Boolean"), (int, "Integer"), (str, "String"), (float, "Real"))
+    kind = next(k for t, k in kinds if isinstance(value, t))
     return Variable(name, "parameter", unit, description, value, type=kind, **range_)
