@@ -25,6 +25,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .._runtime import Model, ParameterError
+from .._runtime.sampling import SampleClock
 from .filters import butter_lowpass, filter_step, settle
 from .noise import GaussianNoise
 
@@ -77,8 +78,7 @@ class Acquisition(Model):
                 f"({p['sample_rate']} Hz / 2)"
             )
         self._b, self._a = butter_lowpass(p["filter_order"], p["cutoff"], p["sample_rate"])
-        self._period = 1.0 / p["sample_rate"]
-        self._tolerance = 1e-6 * self._period
+        self._clock = SampleClock(1.0 / p["sample_rate"])
         self._length_m = p["wire_length"] * 1e-3
         self._adc = {
             name: (2.0 * p[f"range_{name}"] / 2 ** p["adc_bits"], 2 ** (p["adc_bits"] - 1))
@@ -148,11 +148,10 @@ class Acquisition(Model):
         if dt > 0.0:
             noise = GaussianNoise(0)
             noise.state, noise.spare = self.rng_state, self.rng_spare
-            end = self.elapsed + dt
-            while self.samples * self._period < end - self._tolerance:
+            for _ in range(self._clock.due(self.samples, self.elapsed, dt)):
                 self._sample(inputs, noise)
                 self.samples += 1
-            self.elapsed = end
+            self.elapsed += dt
             self.rng_state, self.rng_spare = noise.state, noise.spare
         return self.outputs()
 
