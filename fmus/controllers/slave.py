@@ -1,0 +1,161 @@
+"""The FMI faces of the controllers, command sources and command maps."""
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from .._runtime import POSITIVE, ModelSlave, Variable, parameter
+from . import command, command_map, pi
+from .command import CommandSource
+from .command_map import CommandMap
+from .inverse import DEGREE
+from .pi import PIController, PIFeedForward
+
+LOOP_UNIT = "in the unit of the feedback variable (%, Ohm/m or W/m)"
+
+
+def _pi(name, unit, description, defaults=pi.DEFAULTS, **range_):
+    return parameter(defaults, name, unit, description, **range_)
+
+
+def _pi_variables(defaults) -> tuple[Variable, ...]:
+    return (
+        Variable("command", "input", "", f"Reference value, {LOOP_UNIT}", 0.0),
+        Variable("measurement", "input", "", f"Measured feedback, {LOOP_UNIT}", 0.0),
+        _pi("Kp", "", f"Proportional gain, mA per unit error {LOOP_UNIT}", defaults),
+        _pi("Ki", "", f"Integral gain, mA/s per unit error {LOOP_UNIT}", defaults),
+        _pi("sample_time", "s", "Controller sample time (own clock)", defaults, **POSITIVE),
+        _pi(
+            "positive_feedback", "1", "Error = measurement - command (resistance control)", defaults
+        ),
+        _pi("output_min", "mA", "Lower limit of the current command", defaults),
+        _pi("output_max", "mA", "Upper limit of the current command", defaults),
+        _pi(
+            "anti_windup", "1", "Clamping anti-windup: hold the integrator in saturation", defaults
+        ),
+        _pi(
+            "integrator_method",
+            "1",
+            "Discrete integrator: 0 forward Euler, 1 backward Euler, 2 trapezoidal",
+            defaults,
+            min=0,
+            max=2,
+        ),
+        _pi("integrator_start", "mA", "Initial integrator state", defaults),
+    )
+
+
+PI_OUTPUTS = (
+    Variable("current_command", "output", "mA", "Saturated current command"),
+    Variable("integrator", "output", "mA", "Integrator state"),
+)
+
+FF = pi.FEEDFORWARD_DEFAULTS
+FEEDFORWARD_VARIABLES = (
+    *_pi_variables(FF),
+    _pi("Kff", "1", "Feed-forward gain on the inverse model's current", FF),
+    *(
+        _pi(
+            f"{branch}_c{i}",
+            "",
+            f"{label} inverse-model coefficient of u^{i} (mA), u normalised, {LOOP_UNIT}",
+            FF,
+        )
+        for branch, label in (("heat", "Heating-branch"), ("cool", "Cooling-branch"))
+        for i in range(DEGREE + 1)
+    ),
+    _pi("inverse_center", "", f"Inverse model: u = (command - center) / scale, {LOOP_UNIT}", FF),
+    _pi("inverse_scale", "", f"Inverse model: normalisation scale, {LOOP_UNIT}", FF),
+    _pi("inverse_min", "", f"Lowest command the inverse model accepts, {LOOP_UNIT}", FF),
+    _pi("inverse_max", "", f"Highest command the inverse model accepts, {LOOP_UNIT}", FF),
+    *PI_OUTPUTS,
+)
+
+
+def _cmd(name, unit, description, **range_):
+    return parameter(command.DEFAULTS, name, unit, description, **range_)
+
+
+SOURCE_UNIT = "in the unit of the commanded variable (mA, %, Ohm/m or W/m)"
+COMMAND_VARIABLES = (
+    _cmd("mode", "", "Signal: steps, triangle or sine"),
+    _cmd("profile", "", "Step profile 'time:value; ...', times in s from 0, increasing"),
+    _cmd("ramp_start", "", f"Triangle start and end value, {SOURCE_UNIT}"),
+    _cmd("ramp_peak", "", f"Triangle peak value, {SOURCE_UNIT}"),
+    _cmd("ramp_rate", "", f"Triangle slope per second, {SOURCE_UNIT}", **POSITIVE),
+    _cmd("ramp_cycles", "1", "Number of triangles, then held at ramp_start", min=1),
+    _cmd("sine_bias", "", f"Sine offset, {SOURCE_UNIT}"),
+    _cmd("sine_amplitude", "", f"Sine amplitude, {SOURCE_UNIT}"),
+    _cmd("sine_frequency", "Hz", "Sine frequency", **POSITIVE),
+    Variable("command", "output", "", f"The reference signal, {SOURCE_UNIT}"),
+)
+
+MAP_UNIT = "in the unit of the mapped variables"
+MAP_VARIABLES = (
+    Variable("input", "input", "", f"Value to map (e.g. a strain command in %), {MAP_UNIT}", 0.0),
+    *(
+        parameter(command_map.DEFAULTS, f"c{i}", "", f"Coefficient of input^{i}, {MAP_UNIT}")
+        for i in range(6)
+    ),
+    parameter(command_map.DEFAULTS, "input_min", "", f"Input clamped below, {MAP_UNIT}"),
+    parameter(command_map.DEFAULTS, "input_max", "", f"Input clamped above, {MAP_UNIT}"),
+    Variable("output", "output", "", f"sum(c_i input^i), {MAP_UNIT}"),
+)
+
+_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+
+class PISlave(ModelSlave):
+    """Discrete PI controller (P with Ki = 0) for strain, resistance or power feedback."""
+
+    description = (
+        "Discrete PI controller of the 2009 METU SMA actuator thesis: own 100 Hz clock, "
+        "forward-Euler integrator, 0-650 mA saturation, optional clamping anti-windup, "
+        "positive feedback for resistance control."
+    )
+    model_class = PIController
+    variables = (*_pi_variables(pi.DEFAULTS), *PI_OUTPUTS)
+    default_experiment = _EXPERIMENT
+
+
+class PIFeedForwardSlave(ModelSlave):
+    """PI plus Kff times an inverse plant model of the command (branch by command change)."""
+
+    description = (
+        "PI + feed-forward controller of the 2009 METU SMA actuator thesis: Kff = 0.8 times "
+        "an inverse plant model (heating and cooling branch polynomials; the thesis power "
+        "polynomial by default) added before saturation."
+    )
+    model_class = PIFeedForward
+    variables = FEEDFORWARD_VARIABLES
+    default_experiment = _EXPERIMENT
+
+
+class CommandSourceSlave(ModelSlave):
+    """Reference signals: thesis step profiles, the characterisation triangle, sines."""
+
+    description = (
+        "Command source for the SMA actuator loops: piecewise-constant step profiles "
+        "(default: the thesis strain profile), triangle ramps and sines."
+    )
+    model_class = CommandSource
+    variables = COMMAND_VARIABLES
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=200.0, step_size=0.01)
+
+
+class CommandMapSlave(ModelSlave):
+    """Polynomial command map (strain -> resistance or power) for indirect strain control."""
+
+    description = (
+        "Polynomial command map for indirect strain control: the thesis strain-to-resistance "
+        "polynomial by default."
+    )
+    model_class = CommandMap
+    variables = MAP_VARIABLES
+    default_experiment = _EXPERIMENT
+
+
+FMU_CLASSES = {
+    "PI": PISlave,
+    "PIFeedForward": PIFeedForwardSlave,
+    "CommandSource": CommandSourceSlave,
+    "CommandMap": CommandMapSlave,
+}
