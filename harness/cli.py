@@ -119,6 +119,43 @@ def cmd_bench_noise(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_design_pi(args: argparse.Namespace) -> int:
+    from .gain_design import THESIS_DESIGNS, design_pi
+
+    feedbacks = [args.feedback] if args.feedback else list(THESIS_DESIGNS)
+    designs = [
+        design_pi(fb, args.kp if args.kp is not None else THESIS_DESIGNS[fb]["Kp"], f)
+        for fb in feedbacks
+        for f in (args.bandwidth or list(THESIS_DESIGNS[fb]["Ki"]))
+    ]
+    print(
+        f"{'feedback':10s} {'K':>6s} {'Kp':>6s} {'f (Hz)':>7s} {'Ki':>8s} {'thesis Ki':>9s} "
+        f"{'ratio':>6s} {'pole (rad/s)':>12s} {'rise (s)':>8s} {'settle (s)':>10s} "
+        f"{'overshoot (%)':>13s}"
+    )
+    for d in designs:
+        ref = f"{d.thesis_ki:9.1f}" if d.thesis_ki is not None else f"{'-':>9s}"
+        ratio = f"{d.ratio:6.3f}" if d.ratio is not None else f"{'-':>6s}"
+        print(
+            f"{d.feedback:10s} {d.plant_gain:6.3f} {d.kp:6.1f} {d.bandwidth_hz:7.3f} "
+            f"{d.ki:8.2f} {ref} {ratio} {d.pole:12.4f} {d.rise_time:8.2f} "
+            f"{d.settling_time:10.2f} {d.overshoot:13.2f}"
+        )
+    return 0
+
+
+def cmd_fit_inverse(args: argparse.Namespace) -> int:
+    from fmus.sma_wire.model import BIAS_SPRING, LOAD_CASES_KG
+
+    from .inverse_models import write_parameter_sets
+
+    parameters = BIAS_SPRING if args.load == "spring" else {"mass": LOAD_CASES_KG[int(args.load)]}
+    label = "spring" if args.load == "spring" else f"{args.load}MPa"
+    for path in write_parameter_sets(_wire_fmu(args.fmu), Path(args.out), label, parameters):
+        print(f"wrote {path}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sma-cosim",
@@ -173,6 +210,39 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmus", default=str(DIST_FMUS), help="FMU folder (built if missing)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.set_defaults(func=cmd_bench_noise)
+
+    p = sub.add_parser(
+        "design-pi",
+        help="PI gains by Butterworth pole placement on the static-gain plant (thesis spec 5)",
+    )
+    p.add_argument(
+        "--feedback",
+        choices=["strain", "resistance", "power"],
+        help="feedback variable (default: all three)",
+    )
+    p.add_argument("--kp", type=float, help="proportional gain (default: the thesis's)")
+    p.add_argument(
+        "--bandwidth",
+        type=float,
+        nargs="+",
+        metavar="HZ",
+        help="closed-loop bandwidths (default: the thesis's two)",
+    )
+    p.set_defaults(func=cmd_design_pi)
+
+    p = sub.add_parser(
+        "fit-inverse",
+        help="fit the feed-forward inverse models and the strain->power map on the plant",
+    )
+    p.add_argument(
+        "--load",
+        choices=["90", "140", "210", "spring"],
+        default="140",
+        help="load the plant is characterised under (default 140 MPa)",
+    )
+    p.add_argument("--fmu", help="wire FMU (default dist/fmus/SmaWire.fmu, built if missing)")
+    p.add_argument("--out", default="ssp/parameters", help="folder of the parameter sets")
+    p.set_defaults(func=cmd_fit_inverse)
     return parser
 
 

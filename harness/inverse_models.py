@@ -1,0 +1,95 @@
+"""Design-time fits on the plant's ramp characterisation (spec 2.1, 5), as the thesis did in
+MATLAB: the inverse models of the feed-forward controller (current from strain and from
+resistance, heating and cooling branch) and the strain -> power map of indirect control.
+
+Fits run on the wire FMU's own characterisation (harness.characterisation) and are written
+as SSP parameter sets under ssp/parameters/, which the loops bind to the FMUs.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from fmus.controllers.inverse import DEGREE, BranchInverse
+
+from . import characterisation as ch
+from . import ssv
+
+#: Part of each branch's swing that the inverse models are fitted on: the transformation
+#: without its flat tails, where current is not a function of the feedback variable.
+FIT_RANGE = (0.02, 0.98)
+STRAIN_POWER_DEGREE = 3
+
+
+def _transformation_part(result, mask, variable: str) -> tuple[np.ndarray, np.ndarray]:
+    """(feedback value, current) of one branch where it changes monotonically with current."""
+    y, current = result[variable][mask], result["current"][mask]
+    order = np.argsort(current)
+    y, current = y[order], current[order]
+    if variable == "resistance":  # the martensite line rises before the drop: start at its peak
+        peak = int(np.argmax(y))
+        y, current = y[peak:], current[peak:]
+    lo, hi = y.min(), y.max()
+    span = hi - lo
+    keep = (y >= lo + FIT_RANGE[0] * span) & (y <= lo + FIT_RANGE[1] * span)
+    return y[keep], current[keep]
+
+
+def fit_branch_inverse(result: np.ndarray, variable: str) -> BranchInverse:
+    branches = ch.Branches.of(result)
+    heat_y, heat_i = _transformation_part(result, branches.heating, variable)
+    cool_y, cool_i = _transformation_part(result, branches.cooling, variable)
+    low = float(max(heat_y.min(), cool_y.min()))
+    high = float(min(heat_y.max(), cool_y.max()))
+    center, scale = 0.5 * (low + high), 0.5 * (high - low)
+    fits = [
+        tuple(float(c) for c in np.polynomial.polynomial.polyfit((y - center) / scale, i, DEGREE))
+        for y, i in ((heat_y, heat_i), (cool_y, cool_i))
+    ]
+    return BranchInverse(fits[0], fits[1], center, scale, low, high)
+
+
+def fit_strain_to_power(result: np.ndarray) -> tuple[tuple[float, ...], float, float]:
+    """Third-order mid-line of power against strain between the two branches."""
+    branches = ch.Branches.of(result)
+    top = float(result["strain"].max())
+    strain = np.linspace(FIT_RANGE[0] * top, FIT_RANGE[1] * top, 400)
+
+    def power_at(mask):
+        s, p = result["strain"][mask], result["power"][mask]
+        s, first = np.unique(s, return_index=True)
+        return np.interp(strain, s, p[first])
+
+    mid = 0.5 * (power_at(branches.heating) + power_at(branches.cooling))
+    coefficients = np.polynomial.polynomial.polyfit(strain, mid, STRAIN_POWER_DEGREE)
+    return tuple(float(c) for c in coefficients), 0.0, top
+
+
+def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> list[Path]:
+    """Characterise the plant, fit, and write the three parameter sets; return their paths."""
+    result = ch.run_ramp(fmu, parameters)
+    written = []
+    for variable in ("strain", "resistance"):
+        fit = fit_branch_inverse(result, variable)
+        path = out / f"feedforward_{variable}_{load}.ssv"
+        ssv.write(
+            path,
+            f"feedforward_{variable}_{load}",
+            fit.parameters(),
+            f"Inverse {variable} model (current in mA) fitted on the wire FMU's ramp "
+            f"characterisation at load {load}; for the PIFeedForward FMU",
+        )
+        written.append(path)
+    coefficients, low, high = fit_strain_to_power(result)
+    values = {f"c{i}": (coefficients[i] if i < len(coefficients) else 0.0) for i in range(6)}
+    values |= {"input_min": low, "input_max": high}
+    path = out / f"map_strain_to_power_{load}.ssv"
+    ssv.write(
+        path,
+        f"map_strain_to_power_{load}",
+        values,
+        f"Strain (%) to power (W/m) mid-line fitted on the wire FMU's ramp "
+        f"characterisation at load {load}; for the CommandMap FMU",
+    )
+    written.append(path)
+    return written
