@@ -53,7 +53,7 @@ def run_pi(controller, errors, dt=0.01):
 def test_pi_output_equals_a_reference_discrete_pi(errors, method, kp, ki):
     pi = PIController({"Kp": kp, "Ki": ki, "integrator_method": method, **WIDE})
     ours = run_pi(pi, errors)
-    assert ours == pytest.approx(reference_pi(errors, kp, ki, 0.01, method), rel=1e-12, abs=1e-9)
+    assert ours == reference_pi(errors, kp, ki, 0.01, method)  # bit for bit
 
 
 def test_pi_saturates_at_its_limits():
@@ -62,7 +62,7 @@ def test_pi_saturates_at_its_limits():
     ours = run_pi(pi, errors)
     reference = np.clip(reference_pi(errors, 300.0, 55.0, 0.01, 0), 0.0, 650.0)
     assert min(ours) == 0.0 and max(ours) == 650.0
-    assert ours == pytest.approx(list(reference), abs=1e-9)
+    assert ours == list(reference)
 
 
 def _time_in_saturation_after_command_drop(anti_windup: bool) -> float:

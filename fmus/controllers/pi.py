@@ -87,14 +87,15 @@ class PIController(Model):
             before = 0.5 * gain * (error + self.previous_error)
         after = gain * error if method == 0 else 0.0
         feedforward = self.feedforward(command)
-        unsaturated = p["Kp"] * error + self.integrator + before + feedforward
+        integral = self.integrator + before
+        unsaturated = p["Kp"] * error + integral + feedforward
         winding = (unsaturated > p["output_max"] and error > 0.0) or (
             unsaturated < p["output_min"] and error < 0.0
         )
         if p["anti_windup"] and winding:  # clamping: the integrator holds
-            unsaturated -= before
-            before = after = 0.0
-        self.integrator += before + after
+            integral, after = self.integrator, 0.0
+            unsaturated = p["Kp"] * error + integral + feedforward
+        self.integrator = integral + after
         self.previous_error = error
         self.output = self._saturate(unsaturated)
         return self.output
