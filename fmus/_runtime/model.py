@@ -43,6 +43,13 @@ class Model:
         for name in self.state_fields:
             setattr(self, name, _copy(state[name]))
 
+    def snapshot(self) -> Any:
+        """A copy to roll a refused step back to; models with bulky state make it cheaper."""
+        return self.get_state()
+
+    def restore(self, snapshot: Any) -> None:
+        self.set_state(snapshot)
+
 
 def _copy(value: Any) -> Any:
     if isinstance(value, list | tuple):

@@ -205,17 +205,17 @@ class ModelSlave(Fmi2Slave):
                     + describe_failure(var, inputs[var.name], reason)
                 )
                 return False
-        saved = model.get_state()
+        saved = model.snapshot()
         try:
             outputs = model.step(inputs, step_size)
         except Exception as exc:  # ModelError by design; anything else is a bug, reported
-            model.set_state(saved)
+            model.restore(saved)
             reason = str(exc) if isinstance(exc, ModelError) else f"{type(exc).__name__}: {exc}"
             self._error(f"step at t = {current_time:.9g} s refused, state unchanged: {reason}")
             return False
         bad = all_finite(outputs)
         if bad is not None:
-            model.set_state(saved)
+            model.restore(saved)
             self._error(
                 f"step at t = {current_time:.9g} s refused, state unchanged: "
                 f"output {bad} would be {outputs[bad]!r}"

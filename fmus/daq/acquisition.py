@@ -8,8 +8,9 @@ others: 100 times the noise power), as in the thesis. Then the thesis signal cha
 order:
 
 - resistance: V / I per sample -> low-pass -> / length (Ohm/m). Below `min_current` the
-  quotient is undefined: the last valid sample is held (before the first valid one,
-  `resistance_start`, the cold wire's 28.19 Ohm/m), so the output is never NaN or inf;
+  quotient is noise or undefined: the filtered value is held (before the first valid
+  sample, `resistance_start`, the cold wire's 28.19 Ohm/m), so the output is never NaN or
+  inf;
 - power: V * I per sample -> low-pass -> / length (W/m);
 - strain: displacement -> low-pass -> minus the first filtered sample -> / length (%);
 - current and voltage: low-passed measured values.
@@ -99,6 +100,34 @@ class Acquisition(Model):
         self.held["resistance"] = self.last_resistance
         self.clipped = []
 
+    def snapshot(self) -> tuple:
+        return (
+            self.elapsed,
+            self.samples,
+            self.started,
+            self.origin,
+            self.last_resistance,
+            self.rng_state,
+            self.rng_spare,
+            {k: z[:] for k, z in self.registers.items()},
+            dict(self.held),
+            self.clipped[:],
+        )
+
+    def restore(self, snapshot: tuple) -> None:
+        (
+            self.elapsed,
+            self.samples,
+            self.started,
+            self.origin,
+            self.last_resistance,
+            self.rng_state,
+            self.rng_spare,
+            self.registers,
+            self.held,
+            self.clipped,
+        ) = snapshot
+
     def _convert(self, channel: str, volts: float) -> float:
         lsb, half = self._adc[channel]
         code = round(volts / lsb)
@@ -125,9 +154,16 @@ class Acquisition(Model):
         amps = self._convert("shunt", shunt_v) / p["shunt_resistance"]
         millimetres = self._convert("lvdt", lvdt_v) / p["lvdt_gain"]
         if abs(amps) * 1e3 >= p["min_current"]:
-            self.last_resistance = volts / amps
+            resistance = volts / amps
+        elif self.started:
+            # V/I is noise at this current: hold the filtered value (feeding the filter its
+            # own output keeps it there), not one noisy sample
+            resistance = self.held["resistance"]
+        else:
+            resistance = self.last_resistance  # resistance_start until the first valid one
+        self.last_resistance = resistance
         raw = {
-            "resistance": self.last_resistance,
+            "resistance": resistance,
             "power": volts * amps,
             "displacement": millimetres,
             "current": amps * 1e3,
