@@ -23,7 +23,7 @@ def test_load_fmu_settles_within_one_dac_step_of_400_mA(fmu_dir):
             currents.append(load.get("current")[0])
         volts = load.get("control_voltage")[0]
     assert abs(currents[-1] - 400.0) <= quantisation_step_mA()
-    assert max(currents) > 404.0  # the small overshoot of the load dynamics
+    assert max(currents) <= 400.0 + quantisation_step_mA()  # critically damped default
     # the control voltage is the driver gain of the command, on the DAC grid
     assert volts * 1e3 == pytest.approx(0.20029 * 400.0 - 2.2359, abs=0.5 * 20e3 / 2**16)
 

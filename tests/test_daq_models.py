@@ -99,15 +99,24 @@ def _settle_load(load: ElectronicLoad, command, resistance=28.19, seconds=2.0, *
     return out
 
 
-def test_load_delivers_the_command_within_one_dac_step_after_a_small_overshoot():
+def test_load_delivers_the_command_within_one_dac_step_after_its_transient():
     load = ElectronicLoad()
+    rising = [
+        load.step({"current_command": 400.0, "wire_resistance": 28.19}, 0.01)["current"]
+        for _ in range(200)
+    ]
+    assert abs(rising[-1] - 400.0) <= quantisation_step_mA()
+    assert rising[10] < 0.8 * 400.0  # the 2 Hz actuation lag is visible at 100 Hz
+    assert max(rising) <= 400.0 + quantisation_step_mA()  # critically damped by default
+
+
+def test_underdamped_load_overshoots_a_fast_step():
+    load = ElectronicLoad({"damping": 0.7})
     peak = max(
         load.step({"current_command": 400.0, "wire_resistance": 28.19}, 0.01)["current"]
-        for _ in range(50)
+        for _ in range(200)
     )
-    final = _settle_load(load, 400.0)["current"]
-    assert abs(final - 400.0) <= quantisation_step_mA()
-    assert 1.01 * 400.0 < peak < 1.10 * 400.0
+    assert peak == pytest.approx(400.0 * (1 + math.exp(-math.pi * 0.7 / math.sqrt(0.51))), rel=0.01)
 
 
 def test_gain_error_scales_the_regulated_current():

@@ -3,13 +3,18 @@
 Chain: driver gain `V(mV) = 0.20029 I(mA) - 2.2359` (the bench's linear fit) -> the DAQ's
 16-bit analogue output over +-10 V (quantised to the nearest code) -> the load's control law,
 the inverse of the driver gain scaled by (1 + gain_error) (the load's +-1 % accuracy class)
--> a unit-gain second-order lag (the load and supply dynamics; 8 Hz, damping 0.7 by default,
-a 4.6 % overshoot on a step, a *design choice*: the thesis gives no numbers, only that these
-dynamics cause the overshoot it saw with power feed-forward) -> limits: the load only sinks
-current (>= 0), and the supply (32 V, 2 A) cannot push more than
-`V_supply / (R_wire + R_shunt)` through the wire and the 1 Ohm shunt, so the wire's present
-resistance is an input. An open-circuit fault input forces the current to 0 and resets the
-lag; its onset and clearing are logged.
+-> a unit-gain second-order lag for the load and supply dynamics (*design choice*: 2 Hz,
+critically damped). The thesis gives no numbers, only that these dynamics are visible (they
+cause the overshoot it saw with power feed-forward). The value is what lets the thesis's
+loops work through the DAQ's 5 Hz third-order filter: power feedback responds to current
+instantly (P = I^2 R, loop gain Kp dP/dI = 2.4 at 6 W/m), and with a faster actuation path
+the power PI limit-cycles (measured: 8 Hz, damping 0.7 -> 220 mA rms; 3 Hz -> 65-120 mA),
+while with a slower one (1 Hz) the strain PI does (about 100 mA rms). Only around 2 Hz,
+critically damped, do the strain and power PI loops and power feed-forward all settle.
+Then limits: the load only sinks current (>= 0), and the supply (32 V, 2 A) cannot push
+more than `V_supply / (R_wire + R_shunt)` through the wire and the 1 Ohm shunt, so the
+wire's present resistance is an input. An open-circuit fault input forces the current to 0
+and resets the lag; its onset and clearing are logged.
 """
 
 from collections.abc import Mapping
@@ -24,8 +29,8 @@ DEFAULTS: dict[str, Any] = {
     "dac_bits": 16,
     "dac_range": 10.0,  # V, symmetric
     "gain_error": 0.0,  # relative, +-1 % class
-    "natural_frequency": 8.0,  # Hz
-    "damping": 0.7,
+    "natural_frequency": 2.0,  # Hz
+    "damping": 1.0,
     "supply_voltage": 32.0,  # V
     "supply_current_limit": 2000.0,  # mA
     "shunt_resistance": 1.0,  # Ohm
