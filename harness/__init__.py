@@ -1,1 +1,15 @@
-"""Design-time and run-time tooling around the FMUs: build, simulate, characterise, CLI."""
+"""Design-time and run-time tooling around the FMUs: build, the SSP master, analysis, CLI.
+
+`harness.run(ssp, ...)` is the Python face of `sma-cosim run`: it returns the recorded table
+(a pandas DataFrame, metadata in `.attrs`).
+"""
+
+
+def run(ssp, **options):
+    """Run an SSP loop; see `harness.master.run` for the options."""
+    from .master import run as _run
+
+    return _run(ssp, **options)
+
+
+__all__ = ["run"]

@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .paths import DIST_FMUS
+from .paths import DIST_FMUS, DIST_SSP
 
 
 class UsageError(Exception):
@@ -28,9 +28,86 @@ def _parse_assignment(text: str, known: dict[str, object]) -> tuple[str, float]:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_all
+    from .catalogue import pack_all
 
     for path in build_all(Path(args.out), only=args.only or None):
         print(f"built {path}")
+    if not args.only:
+        for path in pack_all(Path(args.out), Path(args.ssp_out)):
+            print(f"packed {path}")
+    return 0
+
+
+def cmd_write_ssp(args: argparse.Namespace) -> int:
+    from .catalogue import write_sources
+
+    for path in write_sources():
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from .catalogue import LOOPS
+
+    width = max(len(n) for n in LOOPS)
+    for name, loop in LOOPS.items():
+        print(f"{name:{width}s}  {loop.summary}")
+    print("\nload variants (--ssv): ssp/parameters/load_{90MPa,140MPa,210MPa,spring}.ssv")
+    return 0
+
+
+def _ssp_path(text: str) -> Path:
+    """A .ssp file, an unpacked folder, or a catalogue name (dist/ssp/<name>.ssp, built)."""
+    from .catalogue import LOOPS
+
+    path = Path(text)
+    if path.exists() or text not in LOOPS:
+        return path
+    packed = DIST_SSP / f"{text}.ssp"
+    if not packed.is_file():
+        from .build import build_all
+        from .catalogue import pack_all
+
+        build_all(DIST_FMUS)
+        pack_all(DIST_FMUS, DIST_SSP)
+    return packed
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from . import metrics as metrics_mod
+    from .master import run
+
+    ssp = _ssp_path(args.ssp)
+    order = [s.strip() for s in args.order.split(",")] if args.order else None
+    record = [s.strip() for s in args.record.split(",")] if args.record else None
+    result = run(
+        ssp,
+        ssv_files=args.ssv,
+        sets=args.set,
+        algorithm=args.algorithm,
+        order=order,
+        step=args.step,
+        stop=args.stop,
+        record=record,
+    )
+    meta = result.attrs
+    print(
+        f"{meta['system']}: {meta['algorithm']}, step {meta['step']} s, "
+        f"{meta['stop'] - meta['start']:g} s simulated in {meta['wall_time_s']:.2f} s, "
+        f"order {' -> '.join(meta['order'])}"
+    )
+    if args.out:
+        from .results import write_csv
+
+        write_csv(result, Path(args.out))
+        print(f"wrote {args.out} (+ {Path(args.out).with_suffix('.json').name})")
+    if args.plot:
+        from .plotting import plot_run
+
+        plot_run(result, Path(args.plot))
+        print(f"wrote {args.plot}")
+    if args.metrics:
+        print(metrics_mod.format_table(metrics_mod.loop_metrics(result)))
     return 0
 
 
@@ -156,6 +233,33 @@ def cmd_fit_inverse(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from . import benchmark
+    from .catalogue import LOOPS
+
+    names = args.loops or list(LOOPS)
+    if any(not (DIST_SSP / f"{n}.ssp").is_file() for n in names):
+        from .build import build_all
+        from .catalogue import pack_all
+
+        build_all(DIST_FMUS)
+        pack_all(DIST_FMUS, DIST_SSP)
+    print(
+        f"{'loop':24s} {'simulated (s)':>13s} {'wall (s)':>9s} {'x real time':>11s} "
+        f"{'us / FMU step':>13s}"
+    )
+    for name, simulated, wall, steps in benchmark.loop_times(names):
+        print(
+            f"{name:24s} {simulated:13.1f} {wall:9.2f} {simulated / wall:11.0f} "
+            f"{1e6 * wall / steps:13.1f}"
+        )
+    if not args.skip_passthrough:
+        print()
+        for label, cost in benchmark.passthrough_cost(args.chain, args.steps).items():
+            print(f"pass-through, {label:34s} {cost:6.1f} us per FMU step")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sma-cosim",
@@ -164,10 +268,61 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build", help="build every FMU under fmus/ into dist/fmus/")
-    p.add_argument("--out", default=str(DIST_FMUS), help="output folder (default dist/fmus)")
-    p.add_argument("--only", nargs="*", metavar="NAME", help="model identifiers to build")
+    p = sub.add_parser("build", help="build every FMU into dist/fmus/ and pack dist/ssp/*.ssp")
+    p.add_argument("--out", default=str(DIST_FMUS), help="FMU folder (default dist/fmus)")
+    p.add_argument("--ssp-out", default=str(DIST_SSP), help="SSP folder (default dist/ssp)")
+    p.add_argument(
+        "--only",
+        nargs="*",
+        metavar="NAME",
+        help="model identifiers to build (then no SSP is packed)",
+    )
     p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("list", help="the catalogue of thesis loops")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("run", help="run an SSP loop with the fmpy master")
+    p.add_argument("ssp", help="a .ssp file, an unpacked SSP folder, or a catalogue name")
+    p.add_argument("--stop", type=float, help="stop time (s; default: the SSP's)")
+    p.add_argument("--step", type=float, help="communication step (s; default: the SSP's)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="COMP.VAR=VALUE",
+        help="override a parameter (repeatable; applied last)",
+    )
+    p.add_argument(
+        "--ssv",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="apply a parameter set with component.parameter names (repeatable)",
+    )
+    p.add_argument(
+        "--algorithm",
+        choices=["gauss-seidel", "jacobi"],
+        help="master algorithm (default: the SSP's, else gauss-seidel)",
+    )
+    p.add_argument("--order", help="Gauss-Seidel order, e.g. command,controller,load,wire,daq")
+    p.add_argument("--record", help="record only these connectors (comma-separated)")
+    p.add_argument("--out", help="write the results as CSV (+ a JSON of the metadata)")
+    p.add_argument("--plot", help="write a PNG of command, response and current")
+    p.add_argument("--metrics", action="store_true", help="print per-step metrics (spec 6)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "write-ssp", help="regenerate ssp/*.ssd and the load variants from harness/catalogue.py"
+    )
+    p.set_defaults(func=cmd_write_ssp)
+
+    p = sub.add_parser("benchmark", help="wall time of loops and the master's cost per step")
+    p.add_argument("--loops", nargs="*", help="catalogue loops (default: all)")
+    p.add_argument("--chain", type=int, default=5, help="pass-through FMUs in the ring")
+    p.add_argument("--steps", type=int, default=20000, help="pass-through steps")
+    p.add_argument("--skip-passthrough", action="store_true")
+    p.set_defaults(func=cmd_benchmark)
 
     p = sub.add_parser(
         "characterise",

@@ -7,3 +7,4 @@ import fmus
 FMU_SOURCES = Path(fmus.__file__).resolve().parent
 DIST = Path("dist")
 DIST_FMUS = DIST / "fmus"
+DIST_SSP = DIST / "ssp"

@@ -17,3 +17,29 @@ def fmu_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def wire_fmu(fmu_dir) -> Path:
     return fmu_dir / "SmaWire.fmu"
+
+
+@pytest.fixture(scope="session")
+def ssp_dir(fmu_dir, tmp_path_factory) -> Path:
+    """Every catalogue loop packed as .ssp from the committed SSDs and fresh FMUs."""
+    from harness.catalogue import pack_all
+
+    out = tmp_path_factory.mktemp("ssp")
+    pack_all(fmu_dir, out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def loop_results(ssp_dir):
+    """Run each catalogue loop once per session (Gauss-Seidel), memoised by name."""
+    from harness.master import run
+
+    cache: dict[tuple, object] = {}
+
+    def get(name: str, *ssv_files: str, algorithm: str | None = None):
+        key = (name, ssv_files, algorithm)
+        if key not in cache:
+            cache[key] = run(ssp_dir / f"{name}.ssp", ssv_files=ssv_files, algorithm=algorithm)
+        return cache[key]
+
+    return get

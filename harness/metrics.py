@@ -1,0 +1,115 @@
+"""Per-step performance of a loop (spec 6): steady-state error, overshoot, 95 % rise time and
+2 % settling time, each relative to the step (the change of the command).
+
+The response is the measured feedback the controller sees (the DAQ output), as in the
+thesis's plots. It is noisy (resistance feedback especially), so overshoot, rise and settling
+are read from a centred moving average of `smoothing` seconds (0.5 s by default); the
+steady-state error is the mean over the last `tail` of the step (at least 5 s, 20 % of
+it). A step that has not entered and stayed in its 2 % band by its end is reported as not
+settled (settling time None). python-control's `step_info` assumes a noise-free response
+from rest, which these segments are not, so the definitions are implemented here.
+"""
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    signal: str
+    start: float  # s
+    command: float
+    step: float  # change of the command
+    steady_state_error: float  # % of |step|
+    overshoot: float  # % of |step|
+    rise_time: float | None  # s to 95 % of the step
+    settling_time: float | None  # s into the 2 % band for good
+
+    @property
+    def settled(self) -> bool:
+        return self.settling_time is not None
+
+
+def pairs(result: pd.DataFrame) -> list[tuple[str, str, str]]:
+    """(command column, response column, label) for the loop's command(s)."""
+    connections = result.attrs.get("connections", [])
+    sources = {c.split(" -> ")[1]: c.split(" -> ")[0] for c in connections}
+    found = []
+    feedback = sources.get("controller.measurement")
+    if "map.output" in result.columns and "daq.strain" in result.columns:
+        found.append(("command.command", "daq.strain", "strain (indirect)"))
+        if feedback:
+            found.append(("map.output", feedback, f"{feedback.split('.')[1]} (inner loop)"))
+    elif feedback and "command.command" in result.columns:
+        found.append(("command.command", feedback, feedback.split(".")[1]))
+    return found
+
+
+def step_metrics(time, command, response, label, smoothing=0.5, tail=0.2) -> list[StepMetrics]:
+    time, command, response = map(np.asarray, (time, command, response))
+    dt = float(time[1] - time[0])
+    window = max(1, round(smoothing / dt))
+    kernel = np.ones(window) / window
+
+    def smoothed(y):  # within one step only: the next step must not leak into this one
+        padded = np.pad(y, (window // 2, window - 1 - window // 2), mode="edge")
+        return np.convolve(padded, kernel, mode="valid")
+
+    changes = [0, *np.flatnonzero(np.diff(command) != 0.0) + 1, len(command)]
+    out = []
+    previous = float(response[0])
+    for a, b in itertools.pairwise(changes):
+        target = float(command[a])
+        delta = target - previous
+        if abs(delta) < 1e-12 or b - a < 2:
+            previous = target
+            continue
+        sign = 1.0 if delta > 0 else -1.0
+        seg_t, seg_y = time[a:b] - time[a], response[a:b]
+        seg_s = smoothed(seg_y)
+        n_tail = max(round(5.0 / dt), int(tail * (b - a)))
+        error = abs(float(np.mean(seg_y[-n_tail:])) - target) / abs(delta) * 100.0
+        overshoot = max(0.0, float(np.max(sign * (seg_s - target)))) / abs(delta) * 100.0
+        risen = np.flatnonzero(sign * (seg_s - previous) >= 0.95 * abs(delta))
+        rise = float(seg_t[risen[0]]) if risen.size else None
+        outside = np.flatnonzero(np.abs(seg_s - target) > 0.02 * abs(delta))
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] == len(seg_s) - 1:
+            settle = None
+        else:
+            settle = float(seg_t[outside[-1] + 1])
+        out.append(
+            StepMetrics(label, float(time[a]), target, delta, error, overshoot, rise, settle)
+        )
+        previous = target
+    return out
+
+
+def loop_metrics(result: pd.DataFrame, **options) -> list[StepMetrics]:
+    rows = []
+    for command, response, label in pairs(result):
+        rows += step_metrics(result["time"], result[command], result[response], label, **options)
+    return rows
+
+
+def format_table(rows: list[StepMetrics]) -> str:
+    if not rows:
+        return "no command steps to judge (open loop?)"
+    lines = [
+        f"{'signal':22s} {'t (s)':>7s} {'command':>9s} {'step':>8s} {'ss err %':>9s} "
+        f"{'overshoot %':>11s} {'rise95 (s)':>10s} {'settle2 (s)':>11s}"
+    ]
+    for m in rows:
+        rise = f"{m.rise_time:10.2f}" if m.rise_time is not None else f"{'never':>10s}"
+        settle = (
+            f"{m.settling_time:11.2f}" if m.settling_time is not None else f"{'not settled':>11s}"
+        )
+        lines.append(
+            f"{m.signal:22s} {m.start:7.1f} {m.command:9.3f} {m.step:+8.3f} "
+            f"{m.steady_state_error:9.2f} {m.overshoot:11.2f} {rise} {settle}"
+        )
+    return "\n".join(lines)
