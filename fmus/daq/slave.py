@@ -88,8 +88,8 @@ DAQ_VARIABLES = (
         "resistance",
         "output",
         "Ohm/m",
-        "Measured resistance per metre: V/I, low-passed, / L; below min_current the last "
-        "valid V/I is held",
+        "Measured resistance per metre: V/I, low-passed, / L; below min_current the "
+        "filtered value is held",
     ),
     Variable("resistance_raw", "output", "Ohm/m", "Unfiltered V/I of the latest sample / L"),
     Variable("power", "output", "W/m", "Measured power per metre: V*I, low-passed, / L"),
