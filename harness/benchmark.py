@@ -36,21 +36,24 @@ class PassThrough(Fmi2Slave):
 '''
 
 
-def _chain(fmu: Path, folder: Path, count: int, steps: int, step: float = 0.01) -> Path:
-    """An unpacked SSP of `count` pass-through components in a ring."""
+def _ring(
+    fmu: Path, folder: Path, count: int, steps: int, ports: tuple[str, str], step: float = 0.01
+) -> Path:
+    """An unpacked SSP of `count` components of `fmu` in a ring, output to next input."""
+    inp, out = ports
     (folder / "resources").mkdir(parents=True)
     (folder / "resources" / fmu.name).write_bytes(fmu.read_bytes())
     components = [
         Component(
             f"p{i}",
             f"resources/{fmu.name}",
-            [Connector("u", "input", "Real"), Connector("y", "output", "Real")],
+            [Connector(inp, "input", "Real"), Connector(out, "output", "Real")],
         )
         for i in range(count)
     ]
-    connections = [Connection(f"p{i}", "y", f"p{(i + 1) % count}", "u") for i in range(count)]
+    connections = [Connection(f"p{i}", out, f"p{(i + 1) % count}", inp) for i in range(count)]
     system = System(
-        "passthrough", "benchmark ring", components, connections, steps * step, step_size=step
+        fmu.stem, "benchmark ring", components, connections, steps * step, step_size=step
     )
     (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
     return folder
@@ -78,12 +81,9 @@ def passthrough_cost(count: int = 5, steps: int = 20000) -> dict[str, float]:
                 FmuSource("CommandMap", "controllers", CommandMapSlave), tmp / "runtime"
             ),
         }
+        ports = {"plain pythonfmu": ("u", "y"), "project runtime": ("input", "output")}
         for label, fmu in fmus.items():
-            folder = tmp / label.replace(" ", "_")
-            if label == "project runtime":
-                folder = _chain_map(fmu, folder, count, steps)
-            else:
-                folder = _chain(fmu, folder, count, steps)
+            folder = _ring(fmu, tmp / label.replace(" ", "_"), count, steps, ports[label])
             started = time.perf_counter()
             result = run(folder)
             wall = time.perf_counter() - started
@@ -91,32 +91,6 @@ def passthrough_cost(count: int = 5, steps: int = 20000) -> dict[str, float]:
             results[label] = 1e6 * inner / (steps * count)
             results[f"{label} (incl. set-up)"] = 1e6 * wall / (steps * count)
     return results
-
-
-def _chain_map(fmu: Path, folder: Path, count: int, steps: int, step: float = 0.01) -> Path:
-    (folder / "resources").mkdir(parents=True)
-    (folder / "resources" / fmu.name).write_bytes(fmu.read_bytes())
-    components = [
-        Component(
-            f"p{i}",
-            f"resources/{fmu.name}",
-            [Connector("input", "input", "Real"), Connector("output", "output", "Real")],
-        )
-        for i in range(count)
-    ]
-    connections = [
-        Connection(f"p{i}", "output", f"p{(i + 1) % count}", "input") for i in range(count)
-    ]
-    system = System(
-        "runtime_passthrough",
-        "benchmark ring",
-        components,
-        connections,
-        steps * step,
-        step_size=step,
-    )
-    (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
-    return folder
 
 
 def loop_times(names: list[str]) -> list[tuple[str, float, float, int]]:

@@ -101,32 +101,18 @@ class Acquisition(Model):
         self.clipped = []
 
     def snapshot(self) -> tuple:
-        return (
-            self.elapsed,
-            self.samples,
-            self.started,
-            self.origin,
-            self.last_resistance,
-            self.rng_state,
-            self.rng_spare,
-            {k: z[:] for k, z in self.registers.items()},
-            dict(self.held),
-            self.clipped[:],
-        )
+        """Shallow copies are enough: a sample replaces these values, except the filter
+        registers, updated in place, and the clipped-channel list, appended to."""
+        values = [getattr(self, name) for name in self.state_fields]
+        registers = self.state_fields.index("registers")
+        values[registers] = {k: z[:] for k, z in self.registers.items()}
+        values[self.state_fields.index("held")] = dict(self.held)
+        values[self.state_fields.index("clipped")] = self.clipped[:]
+        return tuple(values)
 
     def restore(self, snapshot: tuple) -> None:
-        (
-            self.elapsed,
-            self.samples,
-            self.started,
-            self.origin,
-            self.last_resistance,
-            self.rng_state,
-            self.rng_spare,
-            self.registers,
-            self.held,
-            self.clipped,
-        ) = snapshot
+        for name, value in zip(self.state_fields, snapshot, strict=True):
+            setattr(self, name, value)
 
     def _convert(self, channel: str, volts: float) -> float:
         lsb, half = self._adc[channel]
