@@ -1,13 +1,15 @@
 """Per-step performance of a loop (spec 6): steady-state error, overshoot, 95 % rise time and
 2 % settling time, each relative to the step (the change of the command).
 
-The response is the measured feedback the controller sees (the DAQ output), as in the
-thesis's plots. It is noisy (resistance feedback especially), so overshoot, rise and settling
-are read from a centred moving average of `smoothing` seconds (0.5 s by default); the
-steady-state error is the mean over the last `tail` of the step (at least 5 s, 20 % of
-it). A step that has not entered and stayed in its 2 % band by its end is reported as not
-settled (settling time None). python-control's `step_info` assumes a noise-free response
-from rest, which these segments are not, so the definitions are implemented here.
+The response is the measured feedback the controller sees (the DAQ output, already
+low-passed at 5 Hz), as in the thesis's plots. Overshoot and rise time are read from it as
+it is, so brief spikes count. The steady-state error is the mean over the last `tail` of the
+step (at least 5 s, 20 % of it). Settling is judged on a centred moving average of
+`smoothing` seconds (0.5 s), so that measurement noise alone (resistance feedback's
+especially) does not decide whether a step stays in its 2 % band. A step that has not
+entered and stayed in the band by its end is reported as not settled (settling time None).
+python-control's `step_info` assumes a noise-free response from rest, which these segments
+are not, so the definitions are implemented here.
 """
 
 import itertools
@@ -72,8 +74,8 @@ def step_metrics(time, command, response, label, smoothing=0.5, tail=0.2) -> lis
         seg_s = smoothed(seg_y)
         n_tail = max(round(5.0 / dt), int(tail * (b - a)))
         error = abs(float(np.mean(seg_y[-n_tail:])) - target) / abs(delta) * 100.0
-        overshoot = max(0.0, float(np.max(sign * (seg_s - target)))) / abs(delta) * 100.0
-        risen = np.flatnonzero(sign * (seg_s - previous) >= 0.95 * abs(delta))
+        overshoot = max(0.0, float(np.max(sign * (seg_y - target)))) / abs(delta) * 100.0
+        risen = np.flatnonzero(sign * (seg_y - previous) >= 0.95 * abs(delta))
         rise = float(seg_t[risen[0]]) if risen.size else None
         outside = np.flatnonzero(np.abs(seg_s - target) > 0.02 * abs(delta))
         if outside.size == 0:
