@@ -1,20 +1,31 @@
-"""The thesis bench at constant current: electronic load -> wire -> DAQ, three FMUs in a
-fixed Gauss-Seidel chain. A stand-in until the SSP master (issue 5) runs the real loops; it
-exists to show and test what the DAQ does to the feedback signals."""
+"""The thesis bench at constant current: electronic load -> wire -> DAQ, run by the master
+as the catalogue's open loop with a constant command, to show and test what the DAQ does to
+the feedback signals."""
 
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
-from .fmi_host import SlaveInstance
+from .catalogue import fmus_of, open_loop
+from .master import run
+from .ssd import to_xml
 
 #: Full-cycle spans of the feedback variables (spec 2.1/2.4), to compare noise across them.
 SPAN_RESISTANCE = 4.27  # Ohm/m
 SPAN_POWER = 9.4  # W/m
 
 RECORDED = ("strain", "resistance", "resistance_raw", "power", "current")
+TRUE = {
+    "current": "load.current",
+    "resistance": "wire.resistance",
+    "power": "wire.power",
+    "voltage": "wire.voltage",
+    "displacement": "wire.displacement",
+}
 
 
 def run_bench(
@@ -27,40 +38,29 @@ def run_bench(
     load: dict | None = None,
 ) -> dict[str, np.ndarray]:
     """Hold `command_mA` for `stop` seconds; return the true and measured signals."""
-    fmu_dir = Path(fmu_dir)
     wire = dict(wire or {})
     length = wire.get("length", WIRE["length"])
-    with (
-        SlaveInstance(fmu_dir / "ElectronicLoad.fmu", "load") as l_fmu,
-        SlaveInstance(fmu_dir / "SmaWire.fmu", "wire") as w_fmu,
-        SlaveInstance(fmu_dir / "Daq.fmu", "daq") as d_fmu,
-    ):
-        l_fmu.initialize(**{"wire_length": length, **(load or {})})
-        w_fmu.initialize(**wire)
-        d_fmu.initialize(**{"wire_length": length, **(daq or {})})
-        n = round(stop / step)
-        rows = np.empty((n, 3 + 3 + len(RECORDED)))
-        resistance = w_fmu.get("resistance")[0]
-        for k in range(n):
-            t = k * step
-            l_fmu.set(current_command=command_mA, wire_resistance=resistance)
-            l_fmu.step(t, step)
-            (current,) = l_fmu.get("current")
-            w_fmu.set(current=current)
-            w_fmu.step(t, step)
-            voltage, resistance, displacement, power = w_fmu.get(
-                "voltage", "resistance", "displacement", "power"
-            )
-            d_fmu.set(wire_voltage=voltage, wire_current=current, wire_displacement=displacement)
-            d_fmu.step(t, step)
-            rows[k, :6] = (t + step, current, resistance, power, voltage, displacement)
-            rows[k, 6:] = d_fmu.get(*RECORDED)
-    names = (
-        "time",
-        *(f"true_{n}" for n in ("current", "resistance", "power", "voltage", "displacement")),
-        *(f"measured_{n}" for n in RECORDED),
+    system = open_loop(
+        "bench",
+        {"profile": f"0:{command_mA!r}"},
+        stop,
+        step,
+        f"Bench at a constant {command_mA:g} mA",
     )
-    return {name: rows[:, i] for i, name in enumerate(names)}
+    sets = [f"load.wire_length={length}", f"daq.wire_length={length}"]
+    for component, values in (("wire", wire), ("daq", daq or {}), ("load", load or {})):
+        sets += [f"{component}.{k}={v}" for k, v in values.items()]
+    with tempfile.TemporaryDirectory(prefix="sma_cosim_bench_") as tmp:
+        folder = Path(tmp)
+        (folder / "resources").mkdir()
+        for fmu in fmus_of(system):
+            shutil.copy(Path(fmu_dir) / f"{fmu}.fmu", folder / "resources" / f"{fmu}.fmu")
+        (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
+        table = run(folder, sets=sets)
+    result = {"time": table["time"].to_numpy()}
+    result |= {f"true_{name}": table[column].to_numpy() for name, column in TRUE.items()}
+    result |= {f"measured_{name}": table[f"daq.{name}"].to_numpy() for name in RECORDED}
+    return result
 
 
 def noise_figures(result: dict[str, np.ndarray], settle: float) -> dict[str, float]:

@@ -56,6 +56,22 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ensure_built(fmus: tuple[str, ...] = (), ssp: bool = False, fmu_dir: Path = DIST_FMUS):
+    """Build what a command needs (FMUs into fmu_dir, or every SSP into dist/ssp) if it is
+    not there yet."""
+    from .build import build_all
+    from .catalogue import LOOPS, pack_all
+
+    missing = [n for n in fmus if not (fmu_dir / f"{n}.fmu").is_file()]
+    if ssp and any(not (DIST_SSP / f"{n}.ssp").is_file() for n in LOOPS):
+        for path in build_all(fmu_dir):
+            print(f"built {path}")
+        pack_all(fmu_dir, DIST_SSP)
+    elif missing:
+        for path in build_all(fmu_dir, only=missing):
+            print(f"built {path}")
+
+
 def _ssp_path(text: str) -> Path:
     """A .ssp file, an unpacked folder, or a catalogue name (dist/ssp/<name>.ssp, built)."""
     from .catalogue import LOOPS
@@ -63,14 +79,8 @@ def _ssp_path(text: str) -> Path:
     path = Path(text)
     if path.exists() or text not in LOOPS:
         return path
-    packed = DIST_SSP / f"{text}.ssp"
-    if not packed.is_file():
-        from .build import build_all
-        from .catalogue import pack_all
-
-        build_all(DIST_FMUS)
-        pack_all(DIST_FMUS, DIST_SSP)
-    return packed
+    _ensure_built(ssp=True)
+    return DIST_SSP / f"{text}.ssp"
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -117,13 +127,8 @@ def _wire_fmu(path: str | None) -> Path:
         if not fmu.is_file():
             raise UsageError(f"--fmu {path}: no such file")
         return fmu
-    fmu = DIST_FMUS / "SmaWire.fmu"
-    if not fmu.is_file():
-        from .build import build_all
-
-        build_all(DIST_FMUS, only=["SmaWire"])
-        print(f"built {fmu}")
-    return fmu
+    _ensure_built(("SmaWire",))
+    return DIST_FMUS / "SmaWire.fmu"
 
 
 def cmd_characterise(args: argparse.Namespace) -> int:
@@ -171,13 +176,7 @@ def cmd_bench_noise(args: argparse.Namespace) -> int:
     from . import bench
 
     fmu_dir = Path(args.fmus)
-    needed = ("ElectronicLoad", "SmaWire", "Daq")
-    missing = [n for n in needed if not (fmu_dir / f"{n}.fmu").is_file()]
-    if missing:
-        from .build import build_all
-
-        for path in build_all(fmu_dir, only=missing):
-            print(f"built {path}")
+    _ensure_built(("ElectronicLoad", "SmaWire", "Daq", "CommandSource"), fmu_dir=fmu_dir)
     results = {
         c: bench.run_bench(fmu_dir, c, args.stop, daq={"seed": args.seed}) for c in args.currents
     }
@@ -238,12 +237,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     from .catalogue import LOOPS
 
     names = args.loops or list(LOOPS)
-    if any(not (DIST_SSP / f"{n}.ssp").is_file() for n in names):
-        from .build import build_all
-        from .catalogue import pack_all
-
-        build_all(DIST_FMUS)
-        pack_all(DIST_FMUS, DIST_SSP)
+    _ensure_built(ssp=True)
     print(
         f"{'loop':24s} {'simulated (s)':>13s} {'wall (s)':>9s} {'x real time':>11s} "
         f"{'us / FMU step':>13s}"
