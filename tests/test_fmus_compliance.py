@@ -2,10 +2,8 @@
 declared units and structure, self-contained run-time code."""
 
 import ast
-import signal
 import subprocess
 import sys
-import warnings
 import zipfile
 
 import pytest
@@ -55,17 +53,11 @@ def test_fmpy_cli_info_and_simulate_work_with_the_default_experiment(fmu, tmp_pa
         capture_output=True,
         text=True,
     )
+    # strict: pythonfmu's teardown used to corrupt the heap at exit (SIGABRT after the
+    # results were written); the runtime's exit hook prevents it (test below)
+    assert done.returncode == 0, done.stderr
     md = read_model_description(str(fmu))
     lines = out.read_text().splitlines()
-    if done.returncode == -signal.SIGABRT:
-        # Seen once in ~330 runs: pythonfmu 0.7.0's binary aborts in its teardown at
-        # interpreter exit, after the results are written (README, known problems). The
-        # results are still checked below; any other failure fails the test.
-        warnings.warn(
-            f"fmpy simulate {fmu.name}: SIGABRT at exit after writing results", stacklevel=1
-        )
-    else:
-        assert done.returncode == 0, done.stderr
     # fmpy records at most ~500 points: the interval is a multiple of the step size
     assert float(lines[-1].split(",")[0]) == pytest.approx(float(md.defaultExperiment.stopTime))
     assert len(lines) > 100
@@ -87,3 +79,18 @@ def test_bundled_sources_use_only_the_standard_library_and_their_own_package(fmu
                 else:
                     continue
                 assert set(roots) <= allowed, f"{name} imports {roots}"
+
+
+def test_a_python_host_releases_pythonfmus_state_before_exit(wire_fmu):
+    # The exit hook of fmus/_runtime/slave.py; without it pythonfmu 0.7.0's ELF destructor
+    # touches a global the C++ exit handlers have freed (valgrind: invalid read).
+    script = (
+        "import sys\n"
+        "from harness.fmi_host import SlaveInstance\n"
+        f"with SlaveInstance({str(wire_fmu)!r}, 'w') as fmu:\n"
+        "    fmu.initialize()\n"
+        "print(sys.modules['_smacosim_SmaWire._runtime.slave']._TEARDOWN_GUARDED)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"

@@ -19,9 +19,12 @@ Python references it does not own and, after fmi2FreeInstance, glibc reports hea
   returns nothing (0 for a get) instead of raising.
 """
 
+import atexit
+import ctypes
 import hashlib
 import math
 import os
+import sys
 import uuid
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -35,6 +38,38 @@ from .units import base_unit_attributes
 from .variables import ParameterError, Variable, describe_failure
 
 _PYTHONFMU_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+_TEARDOWN_GUARDED = False
+
+
+def _guard_library_teardown(resources: str | None, identifier: str) -> None:
+    """Release pythonfmu's interpreter state before the process exits.
+
+    pythonfmu 0.7.0's binary resets its global `pyState` from an ELF destructor that runs
+    after the C++ exit handlers have destroyed that global: a use-after-free that corrupts
+    the heap at exit (valgrind: invalid read in finalizePythonInterpreter; seen as
+    "corrupted double-linked list" and SIGABRT after `fmpy simulate` wrote its results).
+    Calling the binary's exported `finalizePythonInterpreter` from a Python exit hook
+    releases the state while everything is alive, so the late reset finds nothing to free.
+    Only in a Python host (a process with a command line): in an interpreter the binary
+    embedded itself, the hook would run on the binary's own finalising thread.
+    """
+    global _TEARDOWN_GUARDED
+    if _TEARDOWN_GUARDED or not sys.platform.startswith("linux") or not resources:
+        return
+    if not getattr(sys, "argv", None) or not sys.argv[0]:
+        return
+    binary = os.path.join(
+        os.path.dirname(resources.rstrip("/")), "binaries", "linux64", f"{identifier}.so"
+    )
+    try:
+        finalize = ctypes.CDLL(binary).finalizePythonInterpreter  # the loaded library
+    except (OSError, AttributeError):
+        return
+    finalize.restype = None
+    atexit.register(finalize)
+    _TEARDOWN_GUARDED = True
+
 
 #: What every FMU needs at run time, stated in its model description.
 REQUIREMENTS = (
@@ -71,6 +106,7 @@ class ModelSlave(Fmi2Slave):
         # isinstance chain and without its exceptions
         by_name = {v.name: v for v in self.variables}
         self._by_vr = {vr: by_name[sv.name] for vr, sv in self.vars.items()}
+        _guard_library_teardown(self.resources, type(self).__name__)
 
     # --- variable plumbing -------------------------------------------------------------
 
