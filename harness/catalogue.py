@@ -263,6 +263,66 @@ _add(
         "bode", {"mode": "sine", "sine_frequency": 0.05}, 100.0, 0.01, LOOPS["bode"].summary
     ),
 )
+_add(
+    "bode_wire",
+    "Open loop, wire alone: current 305 + 305 sin(2 pi f t) mA (spec 2.4, `sma-cosim bode`)",
+    lambda: System(
+        "bode_wire",
+        LOOPS["bode_wire"].summary,
+        [
+            component(
+                "CommandSource",
+                "command",
+                {"mode": "sine", "sine_frequency": 0.05},
+                "Bode current",
+                {"command": "mA"},
+            ),
+            _bench()[1],
+        ],
+        [Connection("command", "command", "wire", "current")],
+        100.0,
+    ),
+)
+
+
+# The linear actuator (spec 8, harness/actuator.py): thesis loops moved onto two 430 mm wires
+# carrying 1 kg, with a 750 mA limit; feed-forward uses inverse models fitted on the actuator
+# (`sma-cosim fit-inverse --load actuator`).
+def _actuator_loop(name: str, base: str, summary: str, feedforward: str | None = None, **kw):
+    from .actuator import feedforward_parameters, on_actuator
+
+    controller = feedforward_parameters(feedforward, PARAMETERS) if feedforward else {}
+    return on_actuator(LOOPS[base].build(), name, controller=controller, summary=summary, **kw)
+
+
+for _fb, _base in (("strain", "ki55"), ("resistance", "ki35"), ("power", "ki49")):
+    for _kind, _from, _ff in (("pi", f"{_fb}_pi_{_base}", None), ("piff", f"{_fb}_piff", _fb)):
+        _name = f"actuator_{_fb}_{_kind}"
+        _summary = "Actuator (2 x 430 mm, 1 kg, 750 mA): " + LOOPS[_from].summary
+        _add(
+            _name,
+            _summary,
+            lambda n=_name, b=_from, s=_summary, f=_ff: _actuator_loop(n, b, s, f),
+        )
+
+
+def _actuator_characterisation():
+    from .actuator import THESIS_CURRENT_LIMIT_MA, characterisation_stop
+
+    return _actuator_loop(
+        "actuator_characterisation",
+        "characterisation",
+        LOOPS["actuator_characterisation"].summary,
+        command={"ramp_peak": THESIS_CURRENT_LIMIT_MA},
+        stop=characterisation_stop(),
+    )
+
+
+_add(
+    "actuator_characterisation",
+    "Actuator open loop: triangle 0 -> 750 -> 0 mA at 0.22 mA/s (max displacement)",
+    _actuator_characterisation,
+)
 
 
 def fmus_of(system: System) -> list[str]:

@@ -225,8 +225,15 @@ def cmd_fit_inverse(args: argparse.Namespace) -> int:
 
     from .inverse_models import write_parameter_sets
 
-    parameters = BIAS_SPRING if args.load == "spring" else {"mass": LOAD_CASES_KG[int(args.load)]}
-    label = "spring" if args.load == "spring" else f"{args.load}MPa"
+    if args.load == "actuator":  # the linear actuator of spec 8 (harness/actuator.py)
+        from .actuator import THESIS_ACTUATOR
+
+        parameters, label = THESIS_ACTUATOR.wire_parameters(), "actuator"
+    else:
+        parameters = (
+            BIAS_SPRING if args.load == "spring" else {"mass": LOAD_CASES_KG[int(args.load)]}
+        )
+        label = "spring" if args.load == "spring" else f"{args.load}MPa"
     for path in write_parameter_sets(_wire_fmu(args.fmu), Path(args.out), label, parameters):
         print(f"wrote {path}")
     return 0
@@ -385,9 +392,9 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--load",
-        choices=["90", "140", "210", "spring"],
+        choices=["90", "140", "210", "spring", "actuator"],
         default="140",
-        help="load the plant is characterised under (default 140 MPa)",
+        help="load the plant is characterised under (default 140 MPa; actuator: spec 8)",
     )
     p.add_argument("--fmu", help="wire FMU (default dist/fmus/SmaWire.fmu, built if missing)")
     p.add_argument("--out", default="ssp/parameters", help="folder of the parameter sets")
