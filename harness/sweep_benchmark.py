@@ -1,0 +1,40 @@
+"""Benchmark (figures, not a test): wall time of one sweep on a Dask LocalCluster with 1 and
+with 2 worker processes, and the speed-up. The cluster's start-up is included (that is what a
+user waits for); the machine's load average is printed beside, since other work on a shared
+machine takes cores away from the workers."""
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from .sweeps import grid_points, parse_grid, run_sweep
+
+DEFAULT_GRID = ("controller.Kp=200,300,400", "controller.Ki=30,55,80")
+
+
+def measure(
+    ssp: Path, grid=None, workers=(1, 2), stop: float | None = None, repeat: int = 1
+) -> list[dict]:
+    """Per worker count: the best wall time over `repeat` fresh sweeps (nothing reused)."""
+    points = grid_points(parse_grid(list(grid or DEFAULT_GRID)))
+    rows = []
+    for n in workers:
+        best = None
+        for _ in range(repeat):
+            load = os.getloadavg()[0]
+            with tempfile.TemporaryDirectory(prefix="sma_cosim_sweep_bench_") as out:
+                started = time.perf_counter()
+                summary = run_sweep(
+                    ssp, points, out, workers=n, stop=stop, progress=False, log=lambda _: None
+                )
+                wall = time.perf_counter() - started
+            failed = int((summary["status"] != "ok").sum())
+            if best is None or wall < best["wall_s"]:
+                best = {"workers": n, "points": len(points), "failed": failed, "wall_s": wall}
+                best["load_before"] = load
+        rows.append(best)
+    base = rows[0]["wall_s"]
+    for row in rows:
+        row["speedup"] = base / row["wall_s"]
+    return rows
