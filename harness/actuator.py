@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from fmus.daq.acquisition import DEFAULTS as DAQ
 from fmus.sma_wire.model import DEFAULTS as WIRE
 from fmus.sma_wire.model import G
 
@@ -75,14 +76,23 @@ class ActuatorDesign:
             "n_parallel": self.wires,
             "mass": self.mass_kg,
             "rate_cool": self.rate_cool,
+            **diameter_scaling(self.diameter_mm),
         }
 
     def load_parameters(self) -> dict[str, float]:
         return {"wire_length": self.wires * self.length_mm}  # wires in series
 
     def daq_parameters(self) -> dict[str, float]:
+        """One wire's length; the LVDT scaled to the stroke; a voltage divider only when one
+        wire's largest voltage (limit x R_max x L) would exceed the ADC's range."""
         gain = LVDT_RANGE_V / (LVDT_HEADROOM * self.full_stroke_mm)
-        return {"wire_length": self.length_mm, "lvdt_gain": gain}
+        r_max = {**WIRE, **diameter_scaling(self.diameter_mm)}["R_max"]
+        volts = 1e-6 * self.current_limit_mA * r_max * self.length_mm
+        divider = (
+            float(math.ceil(volts / DAQ["range_voltage"])) if volts > DAQ["range_voltage"] else 1.0
+        )
+        parameters = {"wire_length": self.length_mm, "lvdt_gain": gain}
+        return parameters | ({"voltage_divider": divider} if divider > 1.0 else {})
 
     @property
     def stress_MPa(self) -> float:
@@ -91,6 +101,28 @@ class ActuatorDesign:
 
 
 THESIS_ACTUATOR = ActuatorDesign()
+
+_CURRENTS = ("I_Mf", "I_As", "I_Ms", "I_Af")
+
+
+def current_scale(diameter_mm: float) -> float:
+    """Current of a `diameter_mm` wire over the 0.2 mm one's at the same temperature: the
+    steady heat balance I^2 R' = h pi d (T - T_amb) with R' ~ 1/d^2 gives I ~ d^1.5."""
+    return (diameter_mm / WIRE["diameter"]) ** 1.5
+
+
+def diameter_scaling(diameter_mm: float) -> dict[str, float]:
+    """Plant parameters of another diameter from the 0.2 mm calibration (*design choice*):
+    resistance per metre ~ 1/d^2 (same resistivity), transformation currents ~ d^1.5."""
+    if diameter_mm == WIRE["diameter"]:
+        return {}
+    r, i = (WIRE["diameter"] / diameter_mm) ** 2, current_scale(diameter_mm)
+    return {
+        **{name: WIRE[name] * i for name in _CURRENTS},
+        "R_A": WIRE["R_A"] * r,
+        "R_max": WIRE["R_max"] * r,
+        "R_slope": WIRE["R_slope"] * r / i,
+    }
 
 
 def _rebuilt(comp: Component, parameters: dict, description: str | None = None) -> Component:

@@ -400,6 +400,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="ssp/parameters", help="folder of the parameter sets")
     p.set_defaults(func=cmd_fit_inverse)
     __import__("harness.cli_sweep", fromlist=["add_parser"]).add_parser(sub)  # sweeps, refs
+    __import__("harness.cli_actuator", fromlist=["add_parser"]).add_parser(sub)  # issue 9
     return parser
 
 
