@@ -127,7 +127,9 @@ def _parameter_set(parent, name: str, values: dict[str, ssv.Value]) -> None:
 
 
 def to_xml(system: System) -> bytes:
-    nsmap = {k: NS[k] for k in ("ssd", "ssc", "ssv")}
+    # osp is declared here, not on osp:Algorithm: libcosim reads every child of osp:Algorithm
+    # as an algorithm and takes a namespace declaration there for one ("Unknown algorithm")
+    nsmap = {k: NS[k] for k in ("ssd", "ssc", "ssv", "osp")}
     root = etree.Element(
         _q("ssd", "SystemStructureDescription"),
         nsmap=nsmap,
@@ -199,7 +201,7 @@ def to_xml(system: System) -> bytes:
     )
     annotations = etree.SubElement(experiment, _q("ssd", "Annotations"))
     osp = etree.SubElement(annotations, _q("ssc", "Annotation"), type=OSP_ANNOTATION)
-    algorithm = etree.SubElement(osp, f"{{{NS['osp']}}}Algorithm", nsmap={"osp": NS["osp"]})
+    algorithm = etree.SubElement(osp, f"{{{NS['osp']}}}Algorithm")
     etree.SubElement(
         algorithm, f"{{{NS['osp']}}}FixedStepAlgorithm", baseStepSize=repr(system.step_size)
     )
