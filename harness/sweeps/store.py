@@ -43,7 +43,9 @@ class PointStore:
             row = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             return None  # unreadable: run the point again, the new file replaces it
-        return row if row.get("key") == key else None
+        if row.get("key") != key:
+            return None
+        return {k: math.nan if v is None and k != "error" else v for k, v in row.items()}
 
     def save(self, row: dict, series: pd.DataFrame | None = None) -> None:
         index = int(row["point"])
@@ -57,15 +59,18 @@ class PointStore:
         self.points.mkdir(parents=True, exist_ok=True)
         target = self._path(index)
         tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({k: _clean(v) for k, v in row.items()}, sort_keys=True))
+        tmp.write_text(json.dumps({k: _clean(v) for k, v in row.items()}))  # keeps column order
         os.replace(tmp, target)
 
     def summary(self, rows: list[dict], columns: list[str], csv: bool = False) -> pd.DataFrame:
         """One row per point, in point order, with the given leading columns; written as
         summary.parquet (and summary.csv on request)."""
-        frame = pd.DataFrame(sorted(rows, key=lambda r: r["point"]))
-        rest = [c for c in frame.columns if c not in columns and c != "key"]
-        frame = frame[[c for c in columns if c in frame.columns] + rest]
+        rows = sorted(rows, key=lambda r: r["point"])
+        frame = pd.DataFrame(rows)
+        ok_first = sorted(rows, key=lambda r: r.get("status") != "ok")  # stable: point order
+        order = list(dict.fromkeys(k for r in ok_first for k in r))
+        rest = [c for c in order if c not in columns and c not in ("key", "wall_s")]
+        frame = frame[[c for c in columns if c in frame.columns] + rest + ["wall_s"]]
         self.out.mkdir(parents=True, exist_ok=True)
         tmp = self.out / f".{SUMMARY}.{os.getpid()}.tmp"
         frame.to_parquet(tmp, index=False)

@@ -1,0 +1,154 @@
+"""Sweeps: point expansion, one summary row per point, failed points recorded with the FMU's
+message, the heat map, and the summary (scalars from the runs' own equations)."""
+
+import itertools
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fmus.sma_wire.model import DEFAULTS as WIRE
+from harness.master import run
+from harness.sweeps import SweepError, grid_points, parse_grid, run_sweep, sample_points
+from harness.sweeps.scalars import summary_row
+
+LOOP = "strain_pi_ki55"
+STOP = 4.0  # s: a short run keeps each point near 0.3 s
+
+
+@given(
+    st.lists(
+        st.lists(st.integers(-50, 50), min_size=1, max_size=4, unique=True),
+        min_size=1,
+        max_size=3,
+    )
+)
+@settings(max_examples=40, deadline=None)
+def test_a_grid_is_full_factorial_with_the_first_axis_slowest(axes):
+    texts = [f"c{i}.v={','.join(map(str, values))}" for i, values in enumerate(axes)]
+    points = grid_points(parse_grid(texts))
+    combos = [tuple(p.values.values()) for p in points]
+    assert combos == [tuple(map(float, c)) for c in itertools.product(*axes)]
+    assert [p.index for p in points] == list(range(len(points)))
+
+
+@pytest.mark.parametrize(
+    ("texts", "message"),
+    [
+        (["Kp=1,2"], "must be named component.variable"),
+        (["c.Kp"], "expected component.variable=v1,v2"),
+        (["c.Kp=1,,2"], "empty value"),
+        (["c.Kp=1,nan"], "is not finite"),
+        (["c.Kp=1,1"], "repeated value"),
+        (["c.Kp=1", "c.Kp=2"], "swept twice"),
+        ([], "no --grid axis"),
+    ],
+)
+def test_a_bad_grid_is_named_in_the_error(texts, message):
+    with pytest.raises(SweepError, match=message):
+        parse_grid(texts)
+
+
+def test_a_sample_table_gives_one_point_per_row(tmp_path):
+    table = tmp_path / "lhs.csv"
+    table.write_text("controller.Kp,controller.Ki,wire.mass\n250.5,40,0.45\n310,61.25,0.5\n")
+    points = sample_points(table)
+    assert [p.values for p in points] == [
+        {"controller.Kp": 250.5, "controller.Ki": 40.0, "wire.mass": 0.45},
+        {"controller.Kp": 310.0, "controller.Ki": 61.25, "wire.mass": 0.5},
+    ]
+    assert points[1].sets() == ["controller.Kp=310.0", "controller.Ki=61.25", "wire.mass=0.5"]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("Kp\n1\n")
+    with pytest.raises(SweepError, match=r"bad\.csv: column: parameter 'Kp'"):
+        sample_points(bad)
+
+
+def test_summary_scalars_follow_from_the_run(loop_results):
+    result = loop_results(LOOP)
+    row = summary_row(result)
+    current = result["wire.current"].to_numpy()
+    voltage = result["wire.voltage"].to_numpy()
+    energy = float(np.sum(voltage[1:] * current[1:] * 1e-3 * np.diff(result["time"])))
+    assert row["max_current"] == pytest.approx(np.abs(current).max())
+    assert row["energy"] == pytest.approx(energy * WIRE["n_parallel"])
+    assert 0 < row["max_strain_error"] < 0.1  # % strain: every strain PI step settles
+    assert row["steps"] == 4 and row["unsettled"] == 0
+
+
+def test_a_grid_sweep_gives_one_row_per_point_and_a_failed_point_keeps_its_message(
+    ssp_dir, tmp_path
+):
+    """3 x 3 grid; the negative wire length fails at initialisation, the rest finish."""
+    points = grid_points(
+        parse_grid([f"wire.length={WIRE['length']},-1,150", "controller.Ki=30,55,80"])
+    )
+    summary = run_sweep(
+        ssp_dir / f"{LOOP}.ssp", points, tmp_path, workers=0, stop=STOP, progress=False, csv=True
+    )
+    assert len(summary) == 9 and list(summary["point"]) == list(range(9))
+    failed = summary[summary["wire.length"] == -1]
+    assert (failed["status"] == "failed").all()
+    assert failed["error"].str.contains("parameter length = -1.0 mm: outside the allowed").all()
+    good = summary[summary["wire.length"] != -1]
+    assert (good["status"] == "ok").all() and good["max_current"].notna().all()
+    assert len(pd.read_parquet(tmp_path / "summary.parquet")) == 9
+    assert len(pd.read_csv(tmp_path / "summary.csv")) == 9
+    # a longer wire needs the same current for the same strain: equal strain command,
+    # so the point values really reached the plant (the voltage scales with the length)
+    by = good.set_index(["wire.length", "controller.Ki"])
+    assert by.loc[(150.0, 55.0), "energy"] > by.loc[(WIRE["length"], 55.0), "energy"]
+
+
+def test_the_heat_map_and_line_plot_are_written(ssp_dir, tmp_path):
+    from harness.sweeps import plot_summary
+
+    points = grid_points(parse_grid(["controller.Kp=250,350", "controller.Ki=40,70"]))
+    summary = run_sweep(
+        ssp_dir / f"{LOOP}.ssp", points, tmp_path, workers=0, stop=STOP, progress=False
+    )
+    heat = plot_summary(
+        summary, ["controller.Kp", "controller.Ki"], "max_current", tmp_path / "h.png"
+    )
+    line = plot_summary(summary.iloc[:2], ["controller.Ki"], "energy", tmp_path / "l.png")
+    assert heat.stat().st_size > 10_000 and line.stat().st_size > 10_000
+    with pytest.raises(SweepError, match="not a summary column"):
+        plot_summary(summary, ["controller.Kp"], "nonsense", tmp_path / "x.png")
+
+
+def test_a_rerun_reuses_finished_points_and_reruns_changed_ones(ssp_dir, tmp_path):
+    ssp = ssp_dir / f"{LOOP}.ssp"
+    points = grid_points(parse_grid(["controller.Ki=40,70"]))
+    logged = []
+    first = run_sweep(
+        ssp, points, tmp_path, workers=0, stop=STOP, progress=False, log=logged.append
+    )
+    stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "points").iterdir()}
+    again = run_sweep(
+        ssp, points, tmp_path, workers=0, stop=STOP, progress=False, log=logged.append
+    )
+    assert "reusing 2 finished point(s) of 2" in logged[1]
+    assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "points").iterdir()}
+    pd.testing.assert_frame_equal(first, again)
+    # another stop time is another result: nothing is reused
+    logged.clear()
+    longer = run_sweep(
+        ssp, points, tmp_path, workers=0, stop=2 * STOP, progress=False, log=logged.append
+    )
+    assert not any("reusing" in line for line in logged)
+    assert len(longer) == 2 and not math.isclose(longer["energy"][0], first["energy"][0])
+
+
+def test_a_point_runs_like_the_master_with_its_overrides(ssp_dir, tmp_path):
+    ssp = ssp_dir / f"{LOOP}.ssp"
+    points = grid_points(parse_grid(["controller.Kp=280"]))
+    summary = run_sweep(
+        ssp, points, tmp_path, workers=0, stop=STOP, progress=False, keep_series=True
+    )
+    direct = run(ssp, sets=["controller.Kp=280"], stop=STOP)
+    series = pd.read_parquet(tmp_path / "series" / "000000.parquet")
+    np.testing.assert_array_equal(series.to_numpy(), direct.to_numpy())
+    assert summary["max_current"][0] == summary_row(direct)["max_current"]
