@@ -40,8 +40,8 @@ def cmd_bode(args: argparse.Namespace) -> int:
     frequencies = _frequencies(args.frequencies)
     if args.cycles < 2:
         raise UsageError(f"--cycles {args.cycles}: need at least 2 (the last one is judged)")
-    _ensure_built(ssp=True)
-    points = bode.sweep(DIST_SSP / f"{bode.LOOP}.ssp", frequencies, args.cycles, print, args.set)
+    ssp = _ssp_dir(args.ssp) / f"{bode.LOOP}.ssp"
+    points = bode.sweep(ssp, frequencies, args.cycles, print, args.set)
     print(bode.format_table(points))
     f3 = bode.crossing(points)
     print(
@@ -55,11 +55,28 @@ def cmd_bode(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ssp_dir(text: str) -> Path:
+    """The packed catalogue: dist/ssp (built if missing) or a folder given on the command
+    line (then it must hold every catalogue loop)."""
+    from .catalogue import LOOPS
+
+    folder = Path(text)
+    if folder == DIST_SSP:
+        _ensure_built(ssp=True)
+    missing = [n for n in LOOPS if not (folder / f"{n}.ssp").is_file()]
+    if missing:
+        raise UsageError(f"--ssp {folder}: no {missing[0]}.ssp (run `sma-cosim build`)")
+    return folder
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from .report import build_report
 
-    _ensure_built(ssp=True)
-    page = build_report(Path(args.out), DIST_FMUS, DIST_SSP, quick=args.quick, progress=print)
+    ssp_dir = _ssp_dir(args.ssp)
+    fmu_dir = Path(args.fmus)
+    if not (fmu_dir / "SmaWire.fmu").is_file():
+        raise UsageError(f"--fmus {fmu_dir}: no SmaWire.fmu (run `sma-cosim build`)")
+    page = build_report(Path(args.out), fmu_dir, ssp_dir, quick=args.quick, progress=print)
     print(f"wrote {page}")
     return 0
 
@@ -100,6 +117,7 @@ def add_parser(sub) -> None:
         help="override a parameter of the bode_wire loop, e.g. wire.mass=0.66",
     )
     p.add_argument("--out", default="results/bode.png", help="PNG (default results/bode.png)")
+    p.add_argument("--ssp", default=str(DIST_SSP), help="packed loops (default dist/ssp, built)")
     p.set_defaults(func=cmd_bode)
 
     p = sub.add_parser(
@@ -107,4 +125,6 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--out", default="report", help="output folder (default report/)")
     p.add_argument("--quick", action="store_true", help="shorter runs and a subset (tests)")
+    p.add_argument("--ssp", default=str(DIST_SSP), help="packed loops (default dist/ssp, built)")
+    p.add_argument("--fmus", default=str(DIST_FMUS), help="FMU folder (default dist/fmus)")
     p.set_defaults(func=cmd_report)

@@ -1,0 +1,120 @@
+"""The linear actuator (spec 8): its loops are the thesis loops on two 430 mm wires carrying
+1 kg in series electrically with a 750 mA limit, its feed-forward is fitted on it, its strain
+PI settles, and its characterisation is compared with the thesis's 12.1 mm."""
+
+import pytest
+
+from fmus.sma_wire.model import DEFAULTS as WIRE
+from fmus.sma_wire.model import G, SmaWire, cross_section_mm2
+from harness import ssv
+from harness.actuator import (
+    THESIS_ACTUATOR,
+    THESIS_CURRENT_LIMIT_MA,
+    THESIS_LENGTH_MM,
+    THESIS_MAX_DISPLACEMENT_MM,
+    THESIS_WIRES,
+    characterisation_stop,
+)
+from harness.catalogue import LOOPS, PARAMETERS
+from harness.inverse_models import write_parameter_sets
+from harness.master import run
+from harness.metrics import loop_metrics
+
+ACTUATOR_CLOSED = [n for n in LOOPS if n.startswith("actuator_") and "character" not in n]
+FAST_RAMP = 2.2  # mA/s: ten times the thesis's, still quasi-static for the plant
+
+
+def test_actuator_loops_cover_every_feedback_and_controller():
+    for feedback in ("strain", "resistance", "power"):
+        for kind in ("pi", "piff"):
+            assert f"actuator_{feedback}_{kind}" in LOOPS
+
+
+@pytest.mark.parametrize("name", ACTUATOR_CLOSED)
+def test_actuator_loop_is_two_wires_in_series_with_the_750_mA_limit(name):
+    system = LOOPS[name].build()
+    wire = system.component("wire").parameters
+    assert (wire["n_parallel"], wire["length"]) == (THESIS_WIRES, THESIS_LENGTH_MM)
+    assert wire["mass"] == THESIS_ACTUATOR.mass_kg
+    assert wire["rate_cool"] < WIRE["rate_cool"]
+    assert system.component("load").parameters["wire_length"] == THESIS_WIRES * THESIS_LENGTH_MM
+    assert system.component("daq").parameters["wire_length"] == THESIS_LENGTH_MM
+    assert system.component("controller").parameters["output_max"] == THESIS_CURRENT_LIMIT_MA
+
+
+def test_one_kilogram_on_two_wires_is_about_156_MPa_in_the_plant():
+    plant = SmaWire(THESIS_ACTUATOR.wire_parameters())
+    out = plant.step({"current": 0.0}, 0.01)
+    assert out["stress"] == pytest.approx(THESIS_ACTUATOR.stress_MPa, rel=1e-9)
+    assert 150.0 < out["stress"] < 160.0
+
+
+def test_wound_wires_relax_more_slowly_than_an_open_wire():
+    def strain_after_cut(params):
+        plant = SmaWire(params)
+        for _ in range(300):
+            plant.step({"current": 700.0}, 0.01)
+        for _ in range(50):
+            out = plant.step({"current": 0.0}, 0.01)
+        return out["strain"]
+
+    same_stress = THESIS_ACTUATOR.stress_MPa * cross_section_mm2(WIRE["diameter"]) / G
+    open_wire = strain_after_cut({"mass": same_stress})
+    wound = strain_after_cut(THESIS_ACTUATOR.wire_parameters())
+    assert WIRE["strain_max"] - wound == pytest.approx(0.5 * THESIS_ACTUATOR.rate_cool, rel=0.02)
+    assert wound > open_wire + 0.2
+
+
+def test_actuator_strain_pi_settles_on_every_step(loop_results):
+    rows = loop_metrics(loop_results("actuator_strain_pi"))
+    assert len(rows) == 4
+    assert all(m.settled for m in rows), [(m.start, m.settling_time) for m in rows]
+
+
+def test_actuator_feed_forward_uses_the_750_mA_range(loop_results):
+    result = loop_results("actuator_strain_piff")
+    command = result["controller.current_command"]
+    assert command.max() <= THESIS_CURRENT_LIMIT_MA + 1e-9
+    assert command.max() > 650.0  # above the single-wire loops' limit: the new limit is used
+
+
+@pytest.fixture(scope="module")
+def characterisation(ssp_dir):
+    return run(
+        ssp_dir / "actuator_characterisation.ssp",
+        sets=[f"command.ramp_rate={FAST_RAMP}"],
+        stop=characterisation_stop(THESIS_CURRENT_LIMIT_MA, FAST_RAMP),
+        record=["load.current", "wire.displacement", "daq.displacement", "daq.strain"],
+    )
+
+
+def test_actuator_characterisation_reaches_the_plants_full_stroke_at_750_mA(characterisation):
+    result = characterisation
+    assert result["load.current"].max() == pytest.approx(THESIS_CURRENT_LIMIT_MA, abs=2.0)
+    true = result["wire.displacement"].max()
+    assert true == pytest.approx(WIRE["strain_max"] * THESIS_LENGTH_MM / 100.0, rel=0.01)
+    assert result["daq.displacement"].max() == pytest.approx(true, abs=0.05)  # LVDT in range
+    assert result["daq.strain"].max() == pytest.approx(100.0 * true / THESIS_LENGTH_MM, abs=0.02)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the plant's recoverable strain does not depend on stress (spec 1: 2.9-3.0 % for "
+    "90-210 MPa), so 430 mm give 12.7 mm; the thesis measured 12.1 mm (2.8 %) on the "
+    "actuator, a loss no documented parameter models",
+)
+def test_actuator_characterisation_gives_the_thesis_displacement(characterisation):
+    assert characterisation["wire.displacement"].max() == pytest.approx(
+        THESIS_MAX_DISPLACEMENT_MM, abs=0.5
+    )
+
+
+def test_committed_actuator_parameter_sets_are_a_fresh_fit(wire_fmu, tmp_path):
+    written = write_parameter_sets(
+        wire_fmu, tmp_path, "actuator", THESIS_ACTUATOR.wire_parameters()
+    )
+    for path in written:
+        fresh, committed = ssv.read(path), ssv.read(PARAMETERS / path.name)
+        assert fresh.keys() == committed.keys(), path.name
+        for key, value in fresh.items():
+            assert committed[key] == pytest.approx(value, rel=1e-9, abs=1e-9), (path.name, key)
