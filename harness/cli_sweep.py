@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 from .cli import UsageError, _ssp_path
+from .paths import DIST_FMUS, DIST_SSP
 
 DEFAULT_REFS = Path("tests") / "references"
 
@@ -84,6 +85,16 @@ def _targets(args) -> list[tuple[str, Path]]:
     if not args.all and not args.ssp:
         raise UsageError("name at least one SSP (or a catalogue loop), or give --all")
     names = list(LOOPS) if args.all else args.ssp
+    if not args.no_build and any(n in LOOPS and not Path(n).exists() for n in names):
+        # references must come from FMUs built from this tree, as CI builds them
+        from .build import build_all
+        from .catalogue import pack_all
+
+        built = build_all(DIST_FMUS)
+        packed = pack_all(DIST_FMUS, DIST_SSP)
+        print(
+            f"built {len(built)} FMUs into {DIST_FMUS}, packed {len(packed)} SSPs into {DIST_SSP}"
+        )
     targets = []
     for text in names:
         path = _ssp_path(text)
@@ -105,8 +116,14 @@ def cmd_reference_create(args: argparse.Namespace) -> int:
         atol, rtol = _float_list(values, "--tol")
         tolerances[name.strip()] = (atol, args.rtol if rtol is None else rtol)
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
-    for _, ssp in _targets(args):
-        result = run(ssp)
+    failed = []
+    for name, ssp in _targets(args):
+        try:
+            result = run(ssp)
+        except Exception as exc:  # one loop that cannot run must not stop the others
+            failed.append(name or str(ssp))
+            print(f"{failed[-1]}: error: {' '.join(str(exc).split())}")
+            continue
         path = reference.create(
             result,
             Path(args.out),
@@ -116,8 +133,10 @@ def cmd_reference_create(args: argparse.Namespace) -> int:
             tolerances=tolerances,
             time_tol=args.time_tol,
         )
-        print(f"wrote {path} (+ _ref.json, _ref.opt): {len(result.attrs['order'])} FMUs")
-    return 0
+        print(f"wrote {path} (+ _ref.json, _ref.opt)")
+    if failed:
+        print(f"reference create: no reference for {', '.join(failed)}")
+    return 1 if failed else 0
 
 
 def check_one(ref, result, plots: Path | None, time_tol=None) -> bool:
@@ -155,7 +174,12 @@ def cmd_reference_check(args: argparse.Namespace) -> int:
             print(f"{name}: FAIL  {exc}")
             failed.append(name)
             continue
-        result = run(ssp, **reference.run_options(ref))
+        try:
+            result = run(ssp, **reference.run_options(ref))
+        except Exception as exc:
+            print(f"{name}: FAIL  the run failed: {' '.join(str(exc).split())}")
+            failed.append(name)
+            continue
         if not check_one(ref, result, Path(args.plots), args.time_tol):
             failed.append(name)
     print(
@@ -223,6 +247,9 @@ def add_parser(sub) -> None:
     c = rsub.add_parser("create", help="run loops and store their references")
     c.add_argument("ssp", nargs="*", help="SSP files, folders or catalogue names")
     c.add_argument("--all", action="store_true", help="every catalogue loop")
+    c.add_argument(
+        "--no-build", action="store_true", help="use dist/ as it is (default: rebuild it first)"
+    )
     c.add_argument("--out", default=str(DEFAULT_REFS), help=f"folder (default {DEFAULT_REFS})")
     c.add_argument("--signals", help="signals to store (comma-separated; default see docs)")
     c.add_argument("--rtol", type=float, default=1e-3, help="relative tolerance (default 1e-3)")
@@ -244,6 +271,9 @@ def add_parser(sub) -> None:
     k = rsub.add_parser("check", help="rerun loops and compare with their references")
     k.add_argument("ssp", nargs="*", help="SSP files, folders or catalogue names")
     k.add_argument("--all", action="store_true", help="every catalogue loop")
+    k.add_argument(
+        "--no-build", action="store_true", help="use dist/ as it is (default: rebuild it first)"
+    )
     k.add_argument("--refs", default=str(DEFAULT_REFS), help=f"folder (default {DEFAULT_REFS})")
     k.add_argument("--plots", default="results/reference", help="folder of the failure plots")
     k.add_argument("--time-tol", type=float, help="override the references' time tolerance (s)")

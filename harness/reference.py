@@ -2,7 +2,7 @@
 
 Files, in the layout of the FMI cross-check results (one folder, named by the loop):
 - `<loop>_ref.csv`: `time` then one column per signal (`component.connector`), comma-
-  separated, 10 significant digits, at a reduced rate (every `stride`-th communication point,
+  separated, 8 significant digits, at a reduced rate (every `stride`-th communication point,
   the stride from 1, 2, 5, 10, 20, ... keeping at most 1001 rows, so a file stays far below
   the cross-check's 1 MB);
 - `<loop>_ref.opt`: the cross-check options (StartTime, StopTime, StepSize, RelTol,
@@ -93,7 +93,7 @@ def create(
         tol[s] = {"atol": float(atol), "rtol": float(rel)}
     csv, sidecar, opt = paths(folder, name)
     csv.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(csv, index=False, float_format="%.10g", lineterminator="\n")
+    table.to_csv(csv, index=False, float_format="%.8g", lineterminator="\n")
     step = float(meta["step"])
     info = {
         "format": FORMAT,

@@ -1,0 +1,121 @@
+"""Regression references: every catalogue loop has one and today's FMUs reproduce it; a 1 %
+change of a plant constant fails and names the signals that moved; a step delayed by one
+sample passes, by two it does not.
+
+The committed references (tests/references/) are regenerated, after a deliberate change of
+model outputs, with `sma-cosim reference create --all --out tests/references`.
+"""
+
+import re
+import zipfile
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from fmus.sma_wire.model import DEFAULTS as WIRE
+from harness import reference
+from harness.catalogue import LOOPS
+from harness.cli import main
+from harness.ssd import Connector, read, to_xml
+
+REFS = Path(__file__).resolve().parent / "references"
+LOOP = "strain_pi_ki55"
+
+
+@pytest.mark.parametrize("name", list(LOOPS))
+def test_every_catalogue_loop_reproduces_its_committed_reference(loop_results, name):
+    ref = reference.load(REFS, name)  # a new loop without a reference fails here
+    result = loop_results(name)
+    assert reference.run_options(ref) == {
+        "algorithm": result.attrs["algorithm"],
+        "step": result.attrs["step"],
+        "stop": result.attrs["stop"],
+    }
+    failed = [v.line() for v in reference.compare(ref, result) if not v.passed]
+    assert not failed, "\n".join(failed)
+
+
+def _shifted(result, samples: int):
+    moved = result.copy()
+    signals = [c for c in result.columns if c != "time"]
+    moved[signals] = moved[signals].shift(samples).bfill()
+    return moved
+
+
+def test_a_one_sample_delay_passes_and_a_two_sample_delay_fails(loop_results, tmp_path):
+    result = loop_results(LOOP)
+    reference.create(result, tmp_path)
+    ref = reference.load(tmp_path, LOOP)
+    assert all(v.passed for v in reference.compare(ref, _shifted(result, 1)))
+    late = {v.signal for v in reference.compare(ref, _shifted(result, 2)) if not v.passed}
+    assert "command.command" in late  # its steps fall on stored samples (t = 50, 100, 150 s)
+
+
+def _plant_changed_copy(ssp: Path, folder: Path, name: str, factor: float) -> Path:
+    """An unpacked copy of the SSP whose wire binds `name` = factor x its default."""
+    with zipfile.ZipFile(ssp) as zf:
+        zf.extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    system = read(ssd)
+    wire = system.component("wire")
+    wire.connectors.append(Connector(name, "parameter", "Real"))
+    wire.parameters[name] = WIRE[name] * factor
+    ssd.write_bytes(to_xml(system))
+    return folder
+
+
+def test_a_one_percent_change_of_a_plant_constant_fails_and_names_the_moved_signals(
+    ssp_dir, tmp_path, capsys
+):
+    changed = _plant_changed_copy(ssp_dir / f"{LOOP}.ssp", tmp_path / "ssp", "R_A", 1.01)
+    plots = tmp_path / "plots"
+    code = main(["reference", "check", str(changed), "--refs", str(REFS), "--plots", str(plots)])
+    out = capsys.readouterr().out
+    assert code == 1
+    verdicts = dict(re.findall(r"^\s+(\S+)\s+(pass|FAIL)\b", out, re.MULTILINE))
+    assert verdicts["wire.resistance"] == "FAIL" and verdicts["command.command"] == "pass"
+    assert f"wire.R_A: (unset) -> {WIRE['R_A'] * 1.01}" in out
+    assert (plots / f"{LOOP}_wire_resistance.png").stat().st_size > 10_000
+    assert "reference check: 0 of 1 loop(s) pass" in out
+
+
+def test_an_unchanged_loop_passes_on_the_command_line(ssp_dir, capsys):
+    assert main(["reference", "check", str(ssp_dir / "bode.ssp"), "--refs", str(REFS)]) == 0
+    assert "reference check: 1 of 1 loop(s) pass" in capsys.readouterr().out
+
+
+def test_a_missing_reference_fails_with_the_command_that_creates_it(ssp_dir, tmp_path, capsys):
+    assert main(["reference", "check", str(ssp_dir / "bode.ssp"), "--refs", str(tmp_path)]) == 1
+    assert "sma-cosim reference create bode --out" in capsys.readouterr().out
+
+
+def test_the_files_follow_the_cross_check_layout(loop_results, tmp_path):
+    result = loop_results("bode")
+    csv = reference.create(result, tmp_path, tolerances={"wire.strain": (0.01, 0.0)})
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "wire.strain" in header and "load.current" in header
+    opt = dict(line.split(",") for line in (tmp_path / "bode_ref.opt").read_text().splitlines())
+    assert float(opt["StopTime"]) == result.attrs["stop"]
+    assert float(opt["StepSize"]) == result.attrs["step"]
+    ref = reference.load(tmp_path, "bode")
+    assert ref.info["parameters"] == result.attrs["parameters"]
+    assert ref.info["versions"]["fmpy"] == result.attrs["versions"]["fmpy"]
+    assert ref.info["signals"]["wire.strain"] == {"atol": 0.01, "rtol": 0.0}
+    assert len(ref.table) <= reference.MAX_ROWS + 1
+
+
+@given(st.integers(1, 10**7))
+def test_the_stored_rate_is_the_finest_that_keeps_the_file_short(n_steps):
+    stride = reference.stride_for(n_steps)
+    assert n_steps // stride <= reference.MAX_ROWS
+    finer = [s for s in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10**4) if s < stride]
+    assert all(n_steps // s > reference.MAX_ROWS for s in finer)
+
+
+def test_bad_arguments_are_one_line_errors(capsys):
+    assert main(["reference", "check"]) == 2
+    assert "name at least one SSP" in capsys.readouterr().err
+    assert main(["reference", "check", "no_such_loop"]) == 2
+    assert "no_such_loop: no such SSP file, folder or catalogue loop" in capsys.readouterr().err
