@@ -25,6 +25,7 @@ from pathlib import Path
 from fmpy.validation import validate_fmu
 from pythonfmu.builder import FmuBuilder
 
+from . import shim
 from .design_checks import CHECKS, DesignCheckError
 from .paths import DIST_FMUS, FMU_SOURCES
 
@@ -103,6 +104,11 @@ def build_fmu(src: FmuSource, dest_dir: Path = DIST_FMUS) -> Path:
         for name in list(sys.modules):
             if name == src.identifier or name.split(".")[0] == src.package:
                 del sys.modules[name]
+    # any FMI host, not only a Python process, can load the linux64 binary (harness/shim.py)
+    try:
+        shim.install(target, src.identifier)
+    except shim.ShimError as exc:
+        raise BuildError(str(exc)) from None
     problems = validate_fmu(str(target))
     if problems:
         raise BuildError(f"{target}: fmpy validation failed: " + "; ".join(problems))

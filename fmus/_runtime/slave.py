@@ -71,10 +71,12 @@ def _guard_library_teardown(resources: str | None, identifier: str) -> None:
     _TEARDOWN_GUARDED = True
 
 
-#: What every FMU needs at run time, stated in its model description.
+#: What every FMU needs at run time, stated in its model description: the Python version
+#: that built it (its shared library is what the linux64 binary shim loads, harness/shim.py).
 REQUIREMENTS = (
-    "Runs inside a Python 3.10+ process (pythonfmu 0.7 binary); "
-    "standard library only, no third-party packages."
+    f"Needs Python {sys.version_info.major}.{sys.version_info.minor} "
+    f"(on Linux its shared library libpython{sys.version_info.major}.{sys.version_info.minor}"
+    ", loaded by any FMI host); standard library only, no third-party packages."
 )
 
 
@@ -126,14 +128,34 @@ class ModelSlave(Fmi2Slave):
 
     def _get(self, kind: str, vrs) -> list:
         values = []
+        initial = None
         for vr in vrs:
             var = self._by_vr.get(vr)
             if var is None or var.type != kind:
                 self._error(f"fmi2Get{kind}: no {kind} variable with value reference {vr}")
                 values.append("" if kind == "String" else 0)
-            else:
-                values.append(self._values[var.name])
+                continue
+            value = self._values[var.name]
+            if value is None:  # an output read in initialisation mode
+                if initial is None:
+                    initial = self._initial_unknowns()
+                value = initial.get(var.name, "" if kind == "String" else 0)
+            values.append(value)
         return values
+
+    def _initial_unknowns(self) -> dict[str, Any]:
+        """Outputs before initialisation has finished, calculated from the parameters and
+        inputs as they are now (FMI: outputs are initial unknowns, readable in initialisation
+        mode; libcosim reads them there to set connected inputs). Empty if the model cannot be
+        built from them yet: the reason is reported by fmi2ExitInitializationMode."""
+        try:
+            params = {v.name: self._values[v.name] for v in self._parameters}
+            outputs = self.model_class(params, log=lambda _message: None).step(
+                self._input_values(), 0.0
+            )
+        except Exception:  # never into pythonfmu
+            return {}
+        return outputs if all_finite(outputs) is None else {}
 
     def _put(self, kind: str, vrs, values) -> None:
         for vr, value in zip(vrs, values, strict=False):
