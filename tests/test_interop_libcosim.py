@@ -1,0 +1,102 @@
+"""A third-party master runs our SSP files: libcosim (libcosimpy) loads every closed-loop
+catalogue .ssp as it is, runs it to its stop time, and its signals equal harness.master's.
+
+libcosim's fixed-step algorithm is what harness.master calls Jacobi: each FMU steps from the
+outputs of the previous communication point, one step of delay on every connection where
+Gauss-Seidel has none. So libcosim is compared with the master's Jacobi run, started from
+the inputs libcosim propagated during initialisation (see harness.libcosim_run), within
+`TOLERANCE` of each signal's range, for every recorded signal: the feedback, the current and
+all the others. The loops run in two worker processes: libcosim's 200 s runs take seconds.
+"""
+
+import multiprocessing
+import zipfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from harness.catalogue import LOOPS
+from harness.fmi_host import SlaveInstance
+from harness.libcosim_run import TOLERANCE, LibcosimError, compare, run
+
+
+def _closed(system) -> bool:
+    daqs = {c.name for c in system.components if Path(c.source).stem == "Daq"}
+    return any(c.start_element in daqs for c in system.connections)
+
+
+SYSTEMS = {name: loop.build() for name, loop in LOOPS.items()}
+CLOSED = [name for name, system in SYSTEMS.items() if _closed(system)]
+
+
+def _signals(system) -> list[str]:
+    """The feedback (what the DAQ feeds back) and the current of a loop."""
+    fed = [f"{c.start_element}.{c.start_connector}" for c in system.connections]
+    daqs = {c.name for c in system.components if Path(c.source).stem == "Daq"}
+    feedback = sorted({s for s in fed if s.split(".")[0] in daqs})
+    return [*feedback, "load.current", "daq.current"]
+
+
+@pytest.fixture(scope="module")
+def comparisons(ssp_dir):
+    context = multiprocessing.get_context("spawn")  # no FMU state forked from this process
+    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+        futures = {name: pool.submit(compare, ssp_dir / f"{name}.ssp") for name in CLOSED}
+        results = {}
+        for name, future in futures.items():
+            try:
+                results[name] = future.result()
+            except Exception as exc:  # reported by that loop's test
+                results[name] = exc
+    return results
+
+
+def test_the_catalogue_has_closed_loops():
+    assert len(CLOSED) >= 11, CLOSED
+
+
+@pytest.mark.parametrize("name", CLOSED)
+def test_libcosim_runs_the_loop_to_its_stop_time_as_our_master_does(comparisons, name):
+    result = comparisons[name]
+    if isinstance(result, Exception):
+        raise result
+    assert result.reached == pytest.approx(SYSTEMS[name].stop_time, abs=1e-9)
+    signals = _signals(SYSTEMS[name])
+    assert set(signals) <= set(result.deviations), signals
+    for column in signals:  # feedback and current first, for a readable failure
+        assert result.deviations[column] <= TOLERANCE, (column, result.deviations[column])
+    column, worst = result.worst()
+    assert worst <= TOLERANCE, (column, worst)
+
+
+def test_libcosim_errors_name_the_file_and_libcosims_reason(ssp_dir, tmp_path):
+    # the namespace declared on osp:Algorithm, as the SSDs once had it: libcosim reads the
+    # declaration as an algorithm of that name
+    source = ssp_dir / "strain_pi_ki55.ssp"
+    broken = tmp_path / "broken.ssp"
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(
+                    b"<osp:Algorithm>",
+                    b'<osp:Algorithm xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">',
+                )
+            dst.writestr(item, data)
+    with pytest.raises(LibcosimError, match=r"broken\.ssp: libcosim: Unknown algorithm"):
+        run(broken)
+
+
+def test_outputs_read_in_initialisation_mode_are_the_initial_outputs(wire_fmu):
+    # libcosim reads outputs in initialisation mode to set connected inputs; before the
+    # FMUs calculated them there, pythonfmu turned the missing value into -1.0
+    with SlaveInstance(wire_fmu, "w") as fmu:
+        fmu.slave.setupExperiment(startTime=0.0)
+        fmu.slave.enterInitializationMode()
+        fmu.set(current=300.0)
+        during = fmu.get("resistance", "strain", "power")
+        fmu.slave.exitInitializationMode()
+        after = fmu.get("resistance", "strain", "power")
+    assert during == after
+    assert during[2] > 0.0  # P = I^2 R at 300 mA
