@@ -78,7 +78,7 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
                 [
                     f"actuator strain {r.run.controller}: steps settled (2 %)",
                     f"{settled} of {len(r.metrics)}",
-                    "settles (thesis Fig. on the actuator)",
+                    "settles on every step (issue 9)",
                     "yes" if settled == len(r.metrics) else "no",
                 ]
             )

@@ -25,21 +25,23 @@ def load_validation(results: list[LoopResult], png: Path) -> Path | None:
     if not by_cell:
         return None
     feedbacks = [f for f in FEEDBACKS if any(k[0] == f for k in by_cell)]
-    controllers = list(dict.fromkeys(k[1] for k in by_cell))
+    rows = {f: [c for fb, c in by_cell if fb == f] for f in feedbacks}  # each row's own
+    columns = max(len(c) for c in rows.values())
     fig, axes = plt.subplots(
         len(feedbacks),
-        len(controllers),
-        figsize=(max(4.2 * len(controllers), 8.0), 3.0 * len(feedbacks) + 0.8),
+        columns,
+        figsize=(max(4.2 * columns, 8.0), 3.0 * len(feedbacks) + 0.8),
         squeeze=False,
         constrained_layout=True,
     )
     for i, feedback in enumerate(feedbacks):
-        for j, controller in enumerate(controllers):
+        for j in range(columns):
             ax = axes[i, j]
-            cell = by_cell.get((feedback, controller), [])
-            if not cell:
+            if j >= len(rows[feedback]):
                 ax.set_axis_off()
                 continue
+            controller = rows[feedback][j]
+            cell = by_cell[(feedback, controller)]
             trace = cell[0].trace
             ax.plot(
                 trace["time"],
