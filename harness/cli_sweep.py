@@ -48,7 +48,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         step=args.step,
         algorithm=args.algorithm,
         ssv_files=tuple(args.ssv),
-        per_step=args.metrics,
         keep_series=args.keep_series,
         csv=args.csv,
         retry_failed=args.retry_failed,
@@ -175,7 +174,7 @@ def cmd_reference_check(args: argparse.Namespace) -> int:
             failed.append(name)
             continue
         try:
-            result = run(ssp, **reference.run_options(ref))
+            result = run(ssp, sets=args.set, **reference.run_options(ref))
         except Exception as exc:
             print(f"{name}: FAIL  the run failed: {' '.join(str(exc).split())}")
             failed.append(name)
@@ -221,7 +220,7 @@ def add_parser(sub) -> None:
         help="one axis of a full-factorial grid (repeatable)",
     )
     p.add_argument("--samples", help="CSV table, one point per row, columns COMP.VAR")
-    p.add_argument("--metrics", action="store_true", help="per-step metric columns; print table")
+    p.add_argument("--metrics", action="store_true", help="print the summary table")
     p.add_argument(
         "--workers",
         type=int,
@@ -277,6 +276,13 @@ def add_parser(sub) -> None:
     k.add_argument("--refs", default=str(DEFAULT_REFS), help=f"folder (default {DEFAULT_REFS})")
     k.add_argument("--plots", default="results/reference", help="folder of the failure plots")
     k.add_argument("--time-tol", type=float, help="override the references' time tolerance (s)")
+    k.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="COMP.VAR=VALUE",
+        help="override a parameter of the rerun (repeatable): what would this change move?",
+    )
     k.set_defaults(func=cmd_reference_check)
 
     p = sub.add_parser(

@@ -238,28 +238,30 @@ def plot_failures(
     for v in verdicts:
         if v.passed or v.signal not in result.columns:
             continue
-        fig, ax = plt.subplots(figsize=(10, 4), constrained_layout=True)
-        t_band, lo, hi = v.band
-        ax.fill_between(
-            t_band,
-            lo,
-            hi,
-            color="tab:green",
-            alpha=0.25,
-            step=None,
-            label="tolerance band of the run",
+        fig, (ax, dev) = plt.subplots(
+            2, 1, figsize=(10, 6), sharex=True, constrained_layout=True, height_ratios=(3, 2)
         )
+        t_ref, lo, hi = v.band
+        y_ref = reference.table[v.signal].to_numpy()
+        y_run = np.interp(t_ref, result["time"], result[v.signal])
+        outside = ~((lo <= y_ref) & (y_ref <= hi))
         ax.plot(result["time"], result[v.signal], color="tab:blue", lw=0.8, label="run")
-        ax.plot(reference.table["time"], reference.table[v.signal], "k.", ms=2.5, label="reference")
-        outside = ~((lo <= reference.table[v.signal]) & (reference.table[v.signal] <= hi))
-        ax.plot(t_band[outside], reference.table[v.signal][outside], "rx", ms=5, label="outside")
-        ax.set_xlabel("time (s)")
+        ax.plot(t_ref, y_ref, "k.", ms=2.5, label="reference")
+        ax.plot(t_ref[outside], y_ref[outside], "rx", ms=5, label="outside the band")
         ax.set_ylabel(v.signal)
         ax.set_title(
             f"{reference.name}: {v.signal}, {v.outside} of {v.samples} reference samples outside"
         )
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        dev.fill_between(
+            t_ref, lo - y_run, hi - y_run, color="tab:green", alpha=0.3, label="tolerance band"
+        )
+        dev.plot(t_ref, y_ref - y_run, "k.", ms=2.5, label="reference - run")
+        dev.plot(t_ref[outside], (y_ref - y_run)[outside], "rx", ms=5)
+        dev.set_ylabel("reference - run")
+        dev.set_xlabel("time (s)")
+        for a in (ax, dev):
+            a.grid(alpha=0.3)
+            a.legend(loc="best", fontsize=8)
         folder.mkdir(parents=True, exist_ok=True)
         png = folder / f"{reference.name}_{v.signal.replace('.', '_')}.png"
         fig.savefig(png, dpi=100)

@@ -67,7 +67,6 @@ def run_sweep(
     step: float | None = None,
     algorithm: str | None = None,
     ssv_files: tuple = (),
-    per_step: bool = False,
     keep_series: bool = False,
     csv: bool = False,
     retry_failed: bool = False,
@@ -90,7 +89,7 @@ def run_sweep(
         "ssv_files": [str(Path(f).resolve()) for f in ssv_files],
     }
     digest = file_digest(ssp)
-    keys = {p.index: point_key(p, digest, {**options, "per_step": per_step}) for p in points}
+    keys = {p.index: point_key(p, digest, options) for p in points}
     store = PointStore(out)
     rows: dict[int, dict] = {}
     for p in points:
@@ -123,7 +122,6 @@ def run_sweep(
 
     job = {
         "options": {k: v for k, v in options.items() if v not in (None, [])},
-        "per_step": per_step,
         "keep_series": keep_series,
     }
     try:

@@ -49,7 +49,7 @@ def _private_tempdir():
             tempfile.tempdir = saved
 
 
-def run_point(ssp, point: Point, options: dict, per_step: bool, keep_series: bool, digest=None):
+def run_point(ssp, point: Point, options: dict, keep_series: bool, digest=None):
     """Run one point; never raises: a failure becomes a row with status 'failed' and the
     error (the FMU's own message when an FMU refused a value). Returns (row, series)."""
     from ..master import run
@@ -63,7 +63,7 @@ def run_point(ssp, point: Point, options: dict, per_step: bool, keep_series: boo
             path = _cached_ssp(ssp, digest) if isinstance(ssp, bytes) else Path(ssp)
             with _private_tempdir():
                 result = run(path, sets=point.sets(), **options)
-            row.update(status="ok", error=None, **summary_row(result, per_step))
+            row.update(status="ok", error=None, **summary_row(result))
             if keep_series:
                 series = result
         except Exception as exc:  # recorded, the sweep goes on

@@ -80,9 +80,9 @@ def max_strain_error(result: pd.DataFrame) -> float:
     return worst
 
 
-def summary_row(result: pd.DataFrame, per_step: bool = False) -> dict:
-    """Aggregates (over the loop's main command) and scalars; per-step columns on request,
-    named `<signal><n>_<metric>` (n from 1)."""
+def summary_row(result: pd.DataFrame) -> dict:
+    """Aggregates (over the loop's main command), scalars, and every step's metrics in
+    columns named `<signal><n>_<metric>` (n from 1; `_t` is the step's start)."""
     metrics = loop_metrics(result)
     main = pairs(result)[0][2] if pairs(result) else None
     mine = [m for m in metrics if m.signal == main]
@@ -111,15 +111,14 @@ def summary_row(result: pd.DataFrame, per_step: bool = False) -> dict:
     else:
         row["energy"] = math.nan
     row["max_strain_error"] = max_strain_error(result)
-    if per_step:
-        counters: dict[str, int] = {}
-        for m in metrics:
-            label = _label(m.signal)
-            counters[label] = counters.get(label, 0) + 1
-            prefix = f"{label}{counters[label]}"
-            row[f"{prefix}_t"] = m.start
-            row[f"{prefix}_ss_err"] = m.steady_state_error
-            row[f"{prefix}_overshoot"] = m.overshoot
-            row[f"{prefix}_rise"] = _nan(m.rise_time)
-            row[f"{prefix}_settle"] = _nan(m.settling_time)
+    counters: dict[str, int] = {}
+    for m in metrics:
+        label = _label(m.signal)
+        counters[label] = counters.get(label, 0) + 1
+        prefix = f"{label}{counters[label]}"
+        row[f"{prefix}_t"] = m.start
+        row[f"{prefix}_ss_err"] = m.steady_state_error
+        row[f"{prefix}_overshoot"] = m.overshoot
+        row[f"{prefix}_rise"] = _nan(m.rise_time)
+        row[f"{prefix}_settle"] = _nan(m.settling_time)
     return row
