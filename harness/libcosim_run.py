@@ -14,7 +14,6 @@ through libcosimc's C function directly, which returns how many it wrote.
 
 import contextlib
 import math
-import sys
 import time
 import zipfile
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
@@ -179,11 +178,59 @@ def compare(ssp: Path | str, stop: float | None = None) -> Comparison:
     )
 
 
+def plot_comparison(ssp: Path | str, png: Path | str, stop: float | None = None) -> None:
+    """Feedback and current of one loop: libcosim over harness.master (Jacobi and the default
+    Gauss-Seidel), and libcosim's difference from the Jacobi run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from . import master
+
+    ssp = Path(ssp)
+    theirs = run(ssp, stop)
+    system = _system(ssp)
+    jacobi = master.run(ssp, algorithm="jacobi", stop=stop, sets=initial_inputs(system, theirs))
+    gauss_seidel = master.run(ssp, stop=stop)
+    feedback = next(  # what the DAQ feeds back to the (inner) controller
+        f"{c.start_element}.{c.start_connector}"
+        for c in system.connections
+        if (c.end_element, c.end_connector) == ("controller", "measurement")
+    )
+    command = "controller.command"
+    label = feedback.split(".")[1]
+    t = theirs["time"]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for ax, column in zip(axes[:2], (feedback, "load.current"), strict=True):
+        if column == feedback:
+            ax.plot(t, jacobi[command], color="0.6", lw=0.8, label="command")
+        ax.plot(t, jacobi[column], color="tab:blue", lw=1.6, label="master, Jacobi")
+        ax.plot(t, theirs[column], color="tab:orange", lw=0.8, ls="--", label="libcosim")
+        ax.plot(t, gauss_seidel[column], color="tab:green", lw=0.6, label="master, Gauss-Seidel")
+        ax.set_ylabel(column)
+        ax.legend(loc="upper right", fontsize=8)
+    for column in (feedback, "load.current"):
+        diff = (theirs[column] - jacobi[column]).abs()
+        axes[2].semilogy(t, diff.clip(lower=1e-17), lw=0.6, label=column)
+    axes[2].set_ylabel("|libcosim - Jacobi|")
+    axes[2].set_xlabel("time (s)")
+    axes[2].legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"{system.name}: libcosim against harness.master ({label} feedback)")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print, for each .ssp given, how libcosim's run compares with harness.master's."""
-    paths = (argv if argv is not None else sys.argv[1:]) or sorted(
-        str(p) for p in Path("dist/ssp").glob("*.ssp")
-    )
+    import argparse
+
+    parser = argparse.ArgumentParser("python3 -m harness.libcosim_run", description=main.__doc__)
+    parser.add_argument("ssp", nargs="*", help="default: dist/ssp/*.ssp")
+    parser.add_argument("--plot", metavar="PNG", help="picture of the first SSP's comparison")
+    args = parser.parse_args(argv)
+    paths = args.ssp or sorted(str(p) for p in Path("dist/ssp").glob("*.ssp"))
     header = f"{'loop':28s} {'stop (s)':>8s} {'libcosim (s)':>12s} {'harness (s)':>11s}"
     print(f"{header}  worst deviation")
     for path in paths:
@@ -193,6 +240,8 @@ def main(argv: list[str] | None = None) -> None:
             f"{Path(path).stem:28s} {c.stop:8.1f} {c.libcosim_s:12.2f} {c.harness_s:11.2f}"
             f"  {worst:.1e} ({column})"
         )
+    if args.plot and paths:
+        plot_comparison(paths[0], args.plot)
 
 
 if __name__ == "__main__":

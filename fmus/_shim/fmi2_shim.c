@@ -48,41 +48,45 @@
 
 typedef void finalizeTYPE(void);
 
-static struct {
-#define X(name) name##TYPE *name;
-    X(fmi2SetDebugLogging)
-    X(fmi2Instantiate)
-    X(fmi2FreeInstance)
-    X(fmi2SetupExperiment)
-    X(fmi2EnterInitializationMode)
-    X(fmi2ExitInitializationMode)
-    X(fmi2Terminate)
-    X(fmi2Reset)
-    X(fmi2GetReal)
-    X(fmi2GetInteger)
-    X(fmi2GetBoolean)
-    X(fmi2GetString)
-    X(fmi2SetReal)
-    X(fmi2SetInteger)
-    X(fmi2SetBoolean)
-    X(fmi2SetString)
-    X(fmi2GetFMUstate)
-    X(fmi2SetFMUstate)
-    X(fmi2FreeFMUstate)
-    X(fmi2SerializedFMUstateSize)
-    X(fmi2SerializeFMUstate)
-    X(fmi2DeSerializeFMUstate)
-    X(fmi2GetDirectionalDerivative)
-    X(fmi2SetRealInputDerivatives)
-    X(fmi2GetRealOutputDerivatives)
-    X(fmi2DoStep)
-    X(fmi2CancelStep)
-    X(fmi2GetStatus)
-    X(fmi2GetRealStatus)
-    X(fmi2GetIntegerStatus)
-    X(fmi2GetBooleanStatus)
+/* Every fmi2 function pythonfmu's binary exports, except the two the shim answers itself. */
+#define FMI2_FORWARDED(X) \
+    X(fmi2SetDebugLogging) \
+    X(fmi2Instantiate) \
+    X(fmi2FreeInstance) \
+    X(fmi2SetupExperiment) \
+    X(fmi2EnterInitializationMode) \
+    X(fmi2ExitInitializationMode) \
+    X(fmi2Terminate) \
+    X(fmi2Reset) \
+    X(fmi2GetReal) \
+    X(fmi2GetInteger) \
+    X(fmi2GetBoolean) \
+    X(fmi2GetString) \
+    X(fmi2SetReal) \
+    X(fmi2SetInteger) \
+    X(fmi2SetBoolean) \
+    X(fmi2SetString) \
+    X(fmi2GetFMUstate) \
+    X(fmi2SetFMUstate) \
+    X(fmi2FreeFMUstate) \
+    X(fmi2SerializedFMUstateSize) \
+    X(fmi2SerializeFMUstate) \
+    X(fmi2DeSerializeFMUstate) \
+    X(fmi2GetDirectionalDerivative) \
+    X(fmi2SetRealInputDerivatives) \
+    X(fmi2GetRealOutputDerivatives) \
+    X(fmi2DoStep) \
+    X(fmi2CancelStep) \
+    X(fmi2GetStatus) \
+    X(fmi2GetRealStatus) \
+    X(fmi2GetIntegerStatus) \
+    X(fmi2GetBooleanStatus) \
     X(fmi2GetStringStatus)
-#undef X
+
+static struct {
+#define FIELD(name) name##TYPE *name;
+    FMI2_FORWARDED(FIELD)
+#undef FIELD
     finalizeTYPE *finalize;
 } real;
 
@@ -167,44 +171,13 @@ static void load(void)
         fail("cannot load pythonfmu's binary %s: %s", path, why ? why : "unknown error");
         return;
     }
-#define X(name)                                                                              \
+#define RESOLVE(name)                                                                        \
     if ((real.name = (name##TYPE *)dlsym(handle, #name)) == NULL) {                          \
         fail("%s does not export " #name, path);                                             \
         return;                                                                              \
     }
-    X(fmi2SetDebugLogging)
-    X(fmi2Instantiate)
-    X(fmi2FreeInstance)
-    X(fmi2SetupExperiment)
-    X(fmi2EnterInitializationMode)
-    X(fmi2ExitInitializationMode)
-    X(fmi2Terminate)
-    X(fmi2Reset)
-    X(fmi2GetReal)
-    X(fmi2GetInteger)
-    X(fmi2GetBoolean)
-    X(fmi2GetString)
-    X(fmi2SetReal)
-    X(fmi2SetInteger)
-    X(fmi2SetBoolean)
-    X(fmi2SetString)
-    X(fmi2GetFMUstate)
-    X(fmi2SetFMUstate)
-    X(fmi2FreeFMUstate)
-    X(fmi2SerializedFMUstateSize)
-    X(fmi2SerializeFMUstate)
-    X(fmi2DeSerializeFMUstate)
-    X(fmi2GetDirectionalDerivative)
-    X(fmi2SetRealInputDerivatives)
-    X(fmi2GetRealOutputDerivatives)
-    X(fmi2DoStep)
-    X(fmi2CancelStep)
-    X(fmi2GetStatus)
-    X(fmi2GetRealStatus)
-    X(fmi2GetIntegerStatus)
-    X(fmi2GetBooleanStatus)
-    X(fmi2GetStringStatus)
-#undef X
+    FMI2_FORWARDED(RESOLVE)
+#undef RESOLVE
     real.finalize = (finalizeTYPE *)dlsym(handle, "finalizePythonInterpreter");
     loaded = 1;
 }
