@@ -193,7 +193,8 @@ static int ensure_loaded(void)
  * not know (libcosim's workers, a C host's threads) that creates a thread state and its frame
  * stack, and PyGILState_Release destroys them again: most of a call's cost. Give each such
  * thread one thread state that lives as long as the interpreter, released right away, so
- * pythonfmu's Ensure/Release only take and drop the GIL. Threads Python knows are left alone.
+ * pythonfmu's Ensure/Release only take and drop the GIL (the cost: a few kilobytes per such
+ * thread until the interpreter finalises). Threads Python knows are left alone.
  */
 static __thread int thread_known;
 
