@@ -209,7 +209,17 @@ def cmd_sweep_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _loop_arguments(p) -> None:
+    p.add_argument("ssp", nargs="*", help="SSP files, folders or catalogue names")
+    p.add_argument("--all", action="store_true", help="every catalogue loop")
+    p.add_argument(
+        "--no-build", action="store_true", help="use dist/ as it is (default: rebuild it first)"
+    )
+
+
 def add_parser(sub) -> None:
+    from .reference import ATOL_OF_SPAN, RTOL
+
     p = sub.add_parser("sweep", help="run an SSP loop over a parameter grid or sample table")
     p.add_argument("ssp", help="a .ssp file, an unpacked SSP folder, or a catalogue name")
     p.add_argument(
@@ -244,19 +254,15 @@ def add_parser(sub) -> None:
     p = sub.add_parser("reference", help="regression references of loop outputs")
     rsub = p.add_subparsers(dest="action", required=True)
     c = rsub.add_parser("create", help="run loops and store their references")
-    c.add_argument("ssp", nargs="*", help="SSP files, folders or catalogue names")
-    c.add_argument("--all", action="store_true", help="every catalogue loop")
-    c.add_argument(
-        "--no-build", action="store_true", help="use dist/ as it is (default: rebuild it first)"
-    )
+    _loop_arguments(c)
     c.add_argument("--out", default=str(DEFAULT_REFS), help=f"folder (default {DEFAULT_REFS})")
     c.add_argument("--signals", help="signals to store (comma-separated; default see docs)")
-    c.add_argument("--rtol", type=float, default=1e-3, help="relative tolerance (default 1e-3)")
+    c.add_argument("--rtol", type=float, default=RTOL, help=f"relative tolerance ({RTOL:g})")
     c.add_argument(
         "--atol-of-span",
         type=float,
-        default=1e-3,
-        help="absolute tolerance as a fraction of each signal's span (default 1e-3)",
+        default=ATOL_OF_SPAN,
+        help=f"absolute tolerance as a fraction of each signal's span ({ATOL_OF_SPAN:g})",
     )
     c.add_argument(
         "--tol",
@@ -268,11 +274,7 @@ def add_parser(sub) -> None:
     c.add_argument("--time-tol", type=float, help="time tolerance (s; default one step)")
     c.set_defaults(func=cmd_reference_create)
     k = rsub.add_parser("check", help="rerun loops and compare with their references")
-    k.add_argument("ssp", nargs="*", help="SSP files, folders or catalogue names")
-    k.add_argument("--all", action="store_true", help="every catalogue loop")
-    k.add_argument(
-        "--no-build", action="store_true", help="use dist/ as it is (default: rebuild it first)"
-    )
+    _loop_arguments(k)
     k.add_argument("--refs", default=str(DEFAULT_REFS), help=f"folder (default {DEFAULT_REFS})")
     k.add_argument("--plots", default="results/reference", help="folder of the failure plots")
     k.add_argument("--time-tol", type=float, help="override the references' time tolerance (s)")

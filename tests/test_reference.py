@@ -67,15 +67,18 @@ def _plant_changed_copy(ssp: Path, folder: Path, name: str, factor: float) -> Pa
 
 
 def test_a_one_percent_change_of_a_plant_constant_fails_and_names_the_moved_signals(
-    ssp_dir, tmp_path, capsys
+    ssp_dir, loop_results, tmp_path, capsys
 ):
+    refs = tmp_path / "refs"  # of today's unchanged tree, so only the change can move a signal
+    reference.create(loop_results(LOOP), refs)
     changed = _plant_changed_copy(ssp_dir / f"{LOOP}.ssp", tmp_path / "ssp", "R_A", 1.01)
     plots = tmp_path / "plots"
-    code = main(["reference", "check", str(changed), "--refs", str(REFS), "--plots", str(plots)])
+    code = main(["reference", "check", str(changed), "--refs", str(refs), "--plots", str(plots)])
     out = capsys.readouterr().out
     assert code == 1
     verdicts = dict(re.findall(r"^\s+(\S+)\s+(pass|FAIL)\b", out, re.MULTILINE))
-    assert verdicts["wire.resistance"] == "FAIL" and verdicts["command.command"] == "pass"
+    assert verdicts["wire.resistance"] == verdicts["wire.voltage"] == "FAIL"  # R and V = I R L
+    assert verdicts["command.command"] == verdicts["wire.strain"] == "pass"
     assert f"wire.R_A: (unset) -> {WIRE['R_A'] * 1.01}" in out
     assert (plots / f"{LOOP}_wire_resistance.png").stat().st_size > 10_000
     assert "reference check: 0 of 1 loop(s) pass" in out
