@@ -76,8 +76,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     fmu_dir = Path(args.fmus)
     if not (fmu_dir / "SmaWire.fmu").is_file():
         raise UsageError(f"--fmus {fmu_dir}: no SmaWire.fmu (run `sma-cosim build`)")
-    page = build_report(Path(args.out), fmu_dir, ssp_dir, quick=args.quick, progress=print)
-    print(f"wrote {page}")
+    report = build_report(Path(args.out), fmu_dir, ssp_dir, quick=args.quick, progress=print)
+    print(f"wrote {report.page}")
+    if report.failed:
+        raise RuntimeError(f"{len(report.failed)} run(s) failed: {', '.join(report.failed)}")
     return 0
 
 

@@ -6,7 +6,7 @@ from html.parser import HTMLParser
 import pytest
 
 from harness.cli import main
-from harness.report import plan
+from harness.report import page, plan, runs
 
 
 class _Page(HTMLParser):
@@ -99,3 +99,14 @@ def test_report_refuses_a_folder_without_fmus(ssp_dir, tmp_path, capsys):
     args = ["report", "--quick", "--out", str(tmp_path), "--ssp", str(ssp_dir)]
     assert main([*args, "--fmus", str(tmp_path)]) == 2
     assert "no SmaWire.fmu" in capsys.readouterr().err
+
+
+def test_a_loop_that_fails_is_a_table_row_saying_so(ssp_dir, tmp_path):
+    bad = plan.LoopRun("no_such_loop", "140 MPa", "strain", "PI")
+    lines = []
+    results = runs.run_loops([bad], ssp_dir, tmp_path, lines.append)
+    assert results[0].error and "no_such_loop.ssp" in results[0].error
+    assert "FAILED" in lines[0]
+    cells = _Page()
+    cells.feed(page.step_table(results))
+    assert cells.labels == ["PI"] and cells.cells[1].startswith("run failed: ")

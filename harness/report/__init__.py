@@ -11,6 +11,7 @@ import contextlib
 import subprocess
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
@@ -48,6 +49,12 @@ def _versions(meta: dict) -> dict[str, str]:
     return found
 
 
+@dataclass(frozen=True)
+class Report:
+    page: Path  # index.html
+    failed: list[str]  # keys of the runs that failed (listed in the page)
+
+
 def _figures(results: list[runs.LoopResult], out: Path, kinds: set[str]) -> str:
     return "".join(
         page.image(r.png, out, f"{r.run.plant}, {r.run.controller}: {r.meta.get('system', '')}")
@@ -77,9 +84,9 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
             rows.append(
                 [
                     f"actuator strain {r.run.controller}: steps settled (2 %)",
-                    f"{settled} of {len(r.metrics)}",
+                    f"{settled} of {len(r.metrics)}" if r.error is None else "run failed",
                     "settles on every step (issue 9)",
-                    "yes" if settled == len(r.metrics) else "no",
+                    "yes" if r.error is None and settled == len(r.metrics) else "no",
                 ]
             )
     by_f = {p.frequency: p.magnitude["strain"] for p in bode_result.points}
@@ -98,6 +105,8 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
     settled = sum(m.settled for r in loops for m in r.metrics)
     total = sum(len(r.metrics) for r in loops)
     rows.append(["closed-loop steps settled (all runs)", f"{settled} of {total}", "-", "-"])
+    failed = [r.run.key for r in loops if r.error is not None]
+    rows.append(["runs that failed", ", ".join(failed) or "none", "-", "-"])
     rows.append(["report wall time", f"{wall:.0f} s", "-", "-"])
     return page.table(["figure", "this run", "thesis", "verdict"], rows)
 
@@ -118,7 +127,7 @@ def _model_section(loops: list[runs.LoopResult], versions: dict[str, str]) -> st
     ]
     seen = set()
     for r in loops:
-        if r.run.plant not in seen:
+        if r.error is None and r.run.plant not in seen:
             seen.add(r.run.plant)
             parts.append(
                 f"<details><summary>{page.esc(r.run.plant)} ({page.esc(r.run.loop)})"
@@ -143,8 +152,9 @@ def build_report(
     ssp_dir: Path,
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
-) -> Path:
-    """Run everything, write out/index.html and its PNGs, return the page's path."""
+) -> Report:
+    """Run everything, write out/index.html and its PNGs; a loop that fails is listed in
+    the page (and in the result) instead of stopping the report."""
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _text: None)
@@ -210,4 +220,4 @@ def build_report(
     title = "sma-cosim: reproduction report of the thesis" + (" (quick)" if quick else "")
     index.write_text(page.document(title, sections), encoding="utf-8")
     say(f"report: {len(loops)} loops, {wall:.0f} s")
-    return index
+    return Report(index, [r.run.key for r in loops if r.error is not None])

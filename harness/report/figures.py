@@ -19,7 +19,7 @@ def load_validation(results: list[LoopResult], png: Path) -> Path | None:
 
     by_cell: dict[tuple[str, str], list[LoopResult]] = {}
     for r in results:
-        if r.run.plant in PLANTS and r.run.feedback in FEEDBACKS:
+        if r.error is None and r.run.plant in PLANTS and r.run.feedback in FEEDBACKS:
             by_cell.setdefault((r.run.feedback, r.run.controller), []).append(r)
     by_cell = {k: v for k, v in by_cell.items() if len(v) > 1}
     if not by_cell:

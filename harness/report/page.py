@@ -73,7 +73,11 @@ def step_table(results: list[LoopResult], inner: bool = False) -> str:
     signals, the strain and the inner loop's, each with its own steps: `inner` picks one."""
     rows: list[tuple[str, dict[float, StepMetrics]]] = []
     steps: dict[float, StepMetrics] = {}
+    failed: list[LoopResult] = []
     for r in results:
+        if r.error is not None:
+            failed.append(r)
+            continue
         signals = [s for s in dict.fromkeys(m.signal for m in r.metrics) if _inner(s) == inner]
         for signal in signals:
             label = (
@@ -94,6 +98,11 @@ def step_table(results: list[LoopResult], inner: bool = False) -> str:
         + "".join(c for t in starts for c in _cells(by_start.get(t)))
         + "</tr>"
         for label, by_start in rows
+    ]
+    body += [
+        f'<tr><td class="label">{esc(r.run.controller)}</td><td class="bad" '
+        f'colspan="{max(4 * len(starts), 1)}">run failed: {esc(r.error)}</td></tr>'
+        for r in failed
     ]
     return "<table>" + head1 + "</tr>" + head2 + "".join(body) + "</table>"
 

@@ -41,6 +41,7 @@ class LoopResult:
     png: Path | None
     trace: pd.DataFrame  # time, command, measured feedback, true strain, current
     meta: dict = field(default_factory=dict)
+    error: str | None = None  # why the run failed (then no metrics, picture or trace)
 
 
 @dataclass
@@ -68,7 +69,13 @@ def run_loops(
     results = []
     for i, r in enumerate(runs, 1):
         start = time.perf_counter()
-        result = run(ssp_dir / f"{r.loop}.ssp", ssv_files=r.ssv_files(), stop=stop)
+        try:
+            result = run(ssp_dir / f"{r.loop}.ssp", ssv_files=r.ssv_files(), stop=stop)
+        except (RuntimeError, ValueError) as exc:  # the master's, SSP's and FMUs' errors
+            error = " ".join(str(exc).split()) or type(exc).__name__
+            _say(progress, f"[{i}/{len(runs)}] {r.key}: FAILED: {error}")
+            results.append(LoopResult(r, [], 0.0, None, pd.DataFrame(), error=error))
+            continue
         wall = time.perf_counter() - start
         png = None
         if r.ssv is None:
