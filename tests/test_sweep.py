@@ -152,3 +152,20 @@ def test_a_point_runs_like_the_master_with_its_overrides(ssp_dir, tmp_path):
     series = pd.read_parquet(tmp_path / "series" / "000000.parquet")
     np.testing.assert_array_equal(series.to_numpy(), direct.to_numpy())
     assert summary["max_current"][0] == summary_row(direct)["max_current"]
+
+
+def test_a_sample_table_sweep_with_a_text_parameter_is_summarised(ssp_dir, tmp_path):
+    """Points may set Boolean/String parameters; each row keeps its value as given."""
+    table = tmp_path / "samples.csv"
+    table.write_text("controller.Kp,command.profile\n300,0:1.0\n250,0:0.5; 2:1.0\n")
+    summary = run_sweep(
+        ssp_dir / f"{LOOP}.ssp",
+        sample_points(table),
+        tmp_path / "out",
+        workers=0,
+        stop=STOP,
+        progress=False,
+    )
+    assert list(summary["command.profile"]) == ["0:1.0", "0:0.5; 2:1.0"]
+    assert (summary["status"] == "ok").all()
+    assert summary["steps"].tolist() == [1, 2]

@@ -71,6 +71,9 @@ class PointStore:
         order = list(dict.fromkeys(k for r in ok_first for k in r))
         rest = [c for c in order if c not in columns and c not in ("key", "wall_s")]
         frame = frame[[c for c in columns if c in frame.columns] + rest + ["wall_s"]]
+        for c in frame.columns:  # Parquet wants one type per column: a mixed one as text
+            if frame[c].dtype == object and len({type(v) for v in frame[c].dropna()}) > 1:
+                frame[c] = frame[c].map(lambda v: v if v is None else str(v))
         self.out.mkdir(parents=True, exist_ok=True)
         tmp = self.out / f".{SUMMARY}.{os.getpid()}.tmp"
         frame.to_parquet(tmp, index=False)
