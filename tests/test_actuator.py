@@ -2,6 +2,8 @@
 1 kg in series electrically with a 750 mA limit, its feed-forward is fitted on it, its strain
 PI settles, and its characterisation is compared with the thesis's 12.1 mm."""
 
+import itertools
+
 import pytest
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
@@ -50,19 +52,21 @@ def test_one_kilogram_on_two_wires_is_about_156_MPa_in_the_plant():
 
 
 def test_wound_wires_relax_more_slowly_than_an_open_wire():
-    def strain_after_cut(params):
+    def relaxation(params):
+        """Strain 2 s after the current is cut, and the fastest fall rate (%/s) on the way."""
         plant = SmaWire(params)
-        for _ in range(300):
+        for _ in range(500):
             plant.step({"current": 700.0}, 0.01)
-        for _ in range(50):
-            out = plant.step({"current": 0.0}, 0.01)
-        return out["strain"]
+        strains = [plant.step({"current": 0.0}, 0.01)["strain"] for _ in range(500)]
+        fastest = max(a - b for a, b in itertools.pairwise(strains)) / 0.01
+        return strains[199], fastest
 
     same_stress = THESIS_ACTUATOR.stress_MPa * cross_section_mm2(WIRE["diameter"]) / G
-    open_wire = strain_after_cut({"mass": same_stress})
-    wound = strain_after_cut(THESIS_ACTUATOR.wire_parameters())
-    assert WIRE["strain_max"] - wound == pytest.approx(0.5 * THESIS_ACTUATOR.rate_cool, rel=0.02)
-    assert wound > open_wire + 0.2
+    open_strain, open_rate = relaxation({"mass": same_stress})
+    wound_strain, wound_rate = relaxation(THESIS_ACTUATOR.wire_parameters())
+    assert open_rate == pytest.approx(WIRE["rate_cool"], rel=1e-6)
+    assert wound_rate == pytest.approx(THESIS_ACTUATOR.rate_cool, rel=1e-6)
+    assert wound_strain > open_strain + 0.2
 
 
 def test_actuator_strain_pi_settles_on_every_step(loop_results):
