@@ -51,8 +51,6 @@ COOLING_EXPOSURE = 2.0 / 3.0
 LVDT_RANGE_V = 10.0
 LVDT_HEADROOM = 2.0  # full stroke x headroom = LVDT range
 
-ACTUATOR_LOOP_PREFIX = "actuator_"
-
 
 @dataclass(frozen=True)
 class ActuatorDesign:

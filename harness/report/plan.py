@@ -35,6 +35,7 @@ QUICK_STOP = 100.0  # s: the first two command steps of each profile
 _PI = re.compile(r"^(?:actuator_)?(strain|resistance|power)_pi(?:_ki(\d+))?$")
 _OTHER = re.compile(r"^(?:actuator_)?(strain|resistance|power)_(piff|narma)$")
 _VIA = re.compile(r"^strain_via_(resistance|power)$")
+_KI = re.compile(r"\bKi (\d+)")  # in a loop's summary (the actuator's names carry no Ki)
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,11 @@ class LoopRun:
 def classify(name: str) -> tuple[str, str] | None:
     """(feedback, controller label) of a closed catalogue loop, None for open loops."""
     if m := _PI.match(name):
-        ki = f" Ki {m.group(2)}" if m.group(2) else ""
-        return m.group(1), f"PI{ki}"
+        ki = m.group(2)
+        if ki is None and name in LOOPS:
+            found = _KI.search(LOOPS[name].summary)
+            ki = found.group(1) if found else None
+        return m.group(1), f"PI Ki {ki}" if ki else "PI"
     if m := _OTHER.match(name):
         return m.group(1), {"piff": "PI + feed-forward", "narma": "NARMA-L2"}[m.group(2)]
     if m := _VIA.match(name):
