@@ -16,12 +16,13 @@ DEFAULT_GRID = ("controller.Kp=200,300,400", "controller.Ki=30,55,80")
 def measure(
     ssp: Path, grid=None, workers=(1, 2), stop: float | None = None, repeat: int = 1
 ) -> list[dict]:
-    """Per worker count: the best wall time over `repeat` fresh sweeps (nothing reused)."""
+    """Per worker count: the best wall time over `repeat` fresh sweeps (nothing reused).
+    The worker counts take turns (1, 2, 1, 2, ...) so that a change of the machine's load
+    falls on both alike."""
     points = grid_points(parse_grid(list(grid or DEFAULT_GRID)))
-    rows = []
-    for n in workers:
-        best = None
-        for _ in range(repeat):
+    best: dict[int, dict] = {}
+    for _ in range(repeat):
+        for n in workers:
             load = os.getloadavg()[0]
             with tempfile.TemporaryDirectory(prefix="sma_cosim_sweep_bench_") as out:
                 started = time.perf_counter()
@@ -30,10 +31,10 @@ def measure(
                 )
                 wall = time.perf_counter() - started
             failed = int((summary["status"] != "ok").sum())
-            if best is None or wall < best["wall_s"]:
-                best = {"workers": n, "points": len(points), "failed": failed, "wall_s": wall}
-                best["load_before"] = load
-        rows.append(best)
+            if n not in best or wall < best[n]["wall_s"]:
+                best[n] = {"workers": n, "points": len(points), "failed": failed, "wall_s": wall}
+                best[n]["load_before"] = load
+    rows = [best[n] for n in workers]
     base = rows[0]["wall_s"]
     for row in rows:
         row["speedup"] = base / row["wall_s"]

@@ -169,3 +169,27 @@ def test_a_sample_table_sweep_with_a_text_parameter_is_summarised(ssp_dir, tmp_p
     assert list(summary["command.profile"]) == ["0:1.0", "0:0.5; 2:1.0"]
     assert (summary["status"] == "ok").all()
     assert summary["steps"].tolist() == [1, 2]
+
+
+def test_the_sweep_benchmark_reports_every_worker_count(ssp_dir):
+    from harness.sweep_benchmark import measure
+
+    rows = measure(ssp_dir / f"{LOOP}.ssp", ["controller.Ki=40,70"], workers=[0, 0], stop=1.0)
+    assert [r["workers"] for r in rows] == [0, 0] and rows[0]["speedup"] == 1.0
+    assert all(r["points"] == 2 and r["failed"] == 0 and r["wall_s"] > 0 for r in rows)
+
+
+def test_bad_sweep_arguments_are_one_line_errors(ssp_dir, tmp_path, capsys):
+    from harness.cli import main
+
+    ssp = str(ssp_dir / f"{LOOP}.ssp")
+    assert main(["sweep", ssp, "--out", str(tmp_path)]) == 2
+    assert "give either --grid (repeatable) or --samples" in capsys.readouterr().err
+    assert main(["sweep", ssp, "--grid", "Kp=1,2", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "sma-cosim sweep: error: --grid 'Kp=1,2': parameter 'Kp' must be named component.variable"
+    )
+    missing = str(tmp_path / "none.csv")
+    assert main(["sweep", ssp, "--samples", missing, "--out", str(tmp_path)]) == 1
+    assert f"{missing}: no such sample table" in capsys.readouterr().err
