@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.controllers.command import THESIS_PROFILES
+from fmus.controllers.narma import weights_name as narma_weights_name
 from fmus.sma_wire.model import BIAS_SPRING, LOAD_CASES_KG
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
@@ -149,6 +150,36 @@ def closed_loop(
     return System(name, summary, components, connections, stop)
 
 
+def narma_loop(name: str, feedback: str, summary: str) -> System:
+    """The thesis profile closed through the NARMA-L2 controller trained at 140 MPa."""
+    profile, stop = THESIS_PROFILES[feedback]
+    unit = FEEDBACK_UNITS[feedback]
+    params = {"weights": narma_weights_name(feedback), "feedback": feedback}
+    components = [
+        component(
+            "CommandSource",
+            "command",
+            {"profile": profile},
+            f"Thesis {feedback} command profile",
+            {"command": unit},
+        ),
+        component(
+            "NarmaL2",
+            "controller",
+            params,
+            summary,
+            {"command": unit, "measurement": unit, "f_prediction": unit},
+        ),
+        *_bench(),
+    ]
+    connections = [
+        Connection("command", "command", "controller", "command"),
+        Connection("daq", feedback, "controller", "measurement"),
+        *_bench_connections("controller", "current_command"),
+    ]
+    return System(name, summary, components, connections, stop)
+
+
 def indirect_loop(name: str, via: str, kp: float, ki: float, summary: str) -> System:
     profile, stop = THESIS_PROFILES["strain"]
     unit = FEEDBACK_UNITS[via]
@@ -229,6 +260,14 @@ for _fb, _kp, _kis in (
         lambda n=f"{_fb}_piff", f=_fb, p=_kp, i=_kis[0], s=_summary: closed_loop(
             n, f, p, i, True, s
         ),
+    )
+
+for _fb in ("strain", "resistance", "power"):
+    _summary = f"{_fb.capitalize()} feedback, NARMA-L2 (trained at 140 MPa), thesis profile"
+    _add(
+        f"{_fb}_narma",
+        _summary,
+        lambda n=f"{_fb}_narma", f=_fb, s=_summary: narma_loop(n, f, s),
     )
 
 _add(

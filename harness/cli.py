@@ -401,6 +401,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_fit_inverse)
     __import__("harness.cli_sweep", fromlist=["add_parser"]).add_parser(sub)  # sweeps, refs
     __import__("harness.cli_actuator", fromlist=["add_parser"]).add_parser(sub)  # issue 9
+    __import__("harness.cli_narma", fromlist=["add_parser"]).add_parser(sub)  # issue 6
     return parser
 
 

@@ -3,10 +3,11 @@
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .._runtime import POSITIVE, ModelSlave, Variable, parameter
-from . import command, command_map, pi
+from . import command, command_map, narma, pi
 from .command import CommandSource
 from .command_map import CommandMap
 from .inverse import DEGREE
+from .narma import NarmaL2
 from .pi import PIController, PIFeedForward
 
 LOOP_UNIT = "in the unit of the feedback variable (%, Ohm/m or W/m)"
@@ -153,9 +154,42 @@ class CommandMapSlave(ModelSlave):
     default_experiment = _EXPERIMENT
 
 
+def _narma(name, unit, description, **range_):
+    return parameter(narma.DEFAULTS, name, unit, description, **range_)
+
+
+NARMA_VARIABLES = (
+    Variable("command", "input", "", f"Reference value y_ref(k+d), {LOOP_UNIT}", 0.0),
+    Variable("measurement", "input", "", f"Measured feedback y(k), {LOOP_UNIT}", 0.0),
+    _narma("weights", "", "Weight file: a name in the FMU's narma_weights/ or an absolute path"),
+    _narma("feedback", "", "Feedback variable the weights must be trained for"),
+    _narma("sample_time", "s", "Controller sample time (must equal the training's)", **POSITIVE),
+    _narma("output_min", "mA", "Lower limit of the current command"),
+    _narma("output_max", "mA", "Upper limit of the current command"),
+    _narma("g_min", "1", "Least magnitude of g in the control law (normalised)", **POSITIVE),
+    Variable("current_command", "output", "mA", "Current command u(k+1), clamped"),
+    Variable("f_prediction", "output", "", f"f of the latest sample, {LOOP_UNIT}"),
+    Variable("g_gain", "output", "", f"g of the latest sample, per mA, {LOOP_UNIT}"),
+)
+
+
+class NarmaL2Slave(ModelSlave):
+    """NARMA-L2 neural controller: companion-form plant model inverted on line, d = 2."""
+
+    description = (
+        "NARMA-L2 controller of the 2009 METU SMA actuator thesis: two 5-neuron networks "
+        "f and g of the plant's companion form, u(k+1) = (y_ref - f) / g at 100 Hz, "
+        "100-650 mA, weights from a versioned JSON file in its resources."
+    )
+    model_class = NarmaL2
+    variables = NARMA_VARIABLES
+    default_experiment = _EXPERIMENT
+
+
 FMU_CLASSES = {
     "PI": PISlave,
     "PIFeedForward": PIFeedForwardSlave,
     "CommandSource": CommandSourceSlave,
     "CommandMap": CommandMapSlave,
+    "NarmaL2": NarmaL2Slave,
 }
