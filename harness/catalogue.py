@@ -326,7 +326,8 @@ _add(
 
 # The linear actuator (spec 8, harness/actuator.py): thesis loops moved onto two 430 mm wires
 # carrying 1 kg, with a 750 mA limit; feed-forward uses inverse models fitted on the actuator
-# (`sma-cosim fit-inverse --load actuator`).
+# (`sma-cosim fit-inverse --load actuator`); NARMA-L2 keeps the single wire's 140 MPa
+# training, valid per metre of wire (the actuator's 156 MPa is a load it was not trained at).
 def _actuator_loop(name: str, base: str, summary: str, feedforward: str | None = None, **kw):
     from .actuator import feedforward_parameters, on_actuator
 
@@ -335,7 +336,11 @@ def _actuator_loop(name: str, base: str, summary: str, feedforward: str | None =
 
 
 for _fb, _base in (("strain", "ki55"), ("resistance", "ki35"), ("power", "ki49")):
-    for _kind, _from, _ff in (("pi", f"{_fb}_pi_{_base}", None), ("piff", f"{_fb}_piff", _fb)):
+    for _kind, _from, _ff in (
+        ("pi", f"{_fb}_pi_{_base}", None),
+        ("piff", f"{_fb}_piff", _fb),
+        ("narma", f"{_fb}_narma", None),
+    ):
         _name = f"actuator_{_fb}_{_kind}"
         _summary = "Actuator (2 x 430 mm, 1 kg, 750 mA): " + LOOPS[_from].summary
         _add(
