@@ -11,7 +11,7 @@ def plot_prediction(
     valid: Examples, predicted: np.ndarray, names: list[str], title: str, unit: str, png: Path
 ) -> None:
     """One panel per record: measured y(k+d) and the model's prediction on held-out blocks
-    (the first 20 s of the first held-out block), plus the error over all held-out data."""
+    (all of them for the slow ramp, else the first 20 s), plus the error histogram."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,10 +24,11 @@ def plot_prediction(
     for ax, rec in zip(axes, records, strict=False):
         mask = valid.record == rec
         t, y, p = valid.time[mask], valid.target[mask], predicted[mask]
-        window = t <= t[0] + 20.0
+        window = np.full(len(t), True) if names[rec] == "ramp" else t <= t[0] + 20.0
         ax.plot(t[window], y[window], ".", ms=3, color="tab:blue", label="measured y(k+d)")
-        ax.plot(t[window], p[window], "-", lw=1, color="tab:red", label="predicted f + g u(k+1)")
-        ax.set_title(f"{names[rec]}: held-out block", fontsize=9)
+        style = "." if names[rec] == "ramp" else "-"
+        ax.plot(t[window], p[window], style, ms=1, lw=1, color="tab:red", label="f + g u(k+1)")
+        ax.set_title(f"{names[rec]}: held-out blocks", fontsize=9)
         ax.set_xlabel("time in record (s)")
         ax.set_ylabel(unit)
         ax.grid(alpha=0.3)
