@@ -8,7 +8,7 @@ Files, in the layout of the FMI cross-check results (one folder, named by the lo
 - `<loop>_ref.opt`: the cross-check options (StartTime, StopTime, StepSize, RelTol,
   OutputIntervalLength);
 - `<loop>_ref.json`: the SSP's system and parameters, the master's algorithm, step and
-  order, the tool versions, and each signal's tolerances.
+  order, the tool versions, the git commit of the sources, and each signal's tolerances.
 
 Default signals: every output that drives a connection (what each FMU hands on) plus the
 true and measured strain. Tolerance: a stored sample y_ref(t) passes if the re-run, at some
@@ -108,6 +108,7 @@ def create(
         "time_tolerance": float(time_tol if time_tol is not None else step),
         "parameters": meta["parameters"],
         "versions": meta["versions"],
+        "source": _source_tree(),
         "signals": tol,
     }
     sidecar.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
@@ -116,6 +117,26 @@ def create(
         f"RelTol,{rtol:g}\nOutputIntervalLength,{step * stride:g}\n"
     )
     return csv
+
+
+def _source_tree() -> str | None:
+    """The git commit the FMUs were built from (+ "-dirty" with uncommitted changes)."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=12"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if commit.returncode != 0:
+        return None
+    return commit.stdout.strip() or None
 
 
 @dataclass

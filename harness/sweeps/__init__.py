@@ -125,11 +125,9 @@ def run_sweep(
         "keep_series": keep_series,
     }
     try:
-        if not todo:
-            pass
-        elif workers == 0:
+        if todo and workers == 0:
             run_serial(ssp, todo, job, done)
-        else:
+        elif todo:
             run_dask(ssp, digest, todo, keys, job, done, workers=workers, scheduler=scheduler)
     finally:
         bar.close()
