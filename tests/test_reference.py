@@ -84,9 +84,13 @@ def test_a_one_percent_change_of_a_plant_constant_fails_and_names_the_moved_sign
     assert "reference check: 0 of 1 loop(s) pass" in out
 
 
-def test_an_unchanged_loop_passes_on_the_command_line(ssp_dir, capsys):
-    assert main(["reference", "check", str(ssp_dir / "bode.ssp"), "--refs", str(REFS)]) == 0
-    assert "reference check: 1 of 1 loop(s) pass" in capsys.readouterr().out
+def test_create_then_check_on_the_command_line_passes(ssp_dir, tmp_path, capsys):
+    bode = str(ssp_dir / "bode.ssp")
+    assert main(["reference", "create", bode, "--out", str(tmp_path)]) == 0
+    assert main(["reference", "check", bode, "--refs", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {tmp_path / 'bode_ref.csv'}" in out
+    assert "reference check: 1 of 1 loop(s) pass" in out
 
 
 def test_a_missing_reference_fails_with_the_command_that_creates_it(ssp_dir, tmp_path, capsys):
