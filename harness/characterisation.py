@@ -59,7 +59,7 @@ def run_ramp(
     signal = triangle(peak_mA, rate)
     log = FmuLog()
     try:
-        return simulate_fmu(
+        result = simulate_fmu(
             str(fmu),
             start_values=dict(parameters or {}),
             input=signal,
@@ -74,6 +74,11 @@ def run_ramp(
         raise SimulationError(f"{fmu}: {detail}") from exc
     finally:
         rearm_logger_proxy()  # simulate_fmu's logger dies with the call
+    # a failed initialisation is logged, not returned (fmus/_runtime/slave.py): fmpy goes on
+    error = log.first_error()
+    if error is not None:
+        raise SimulationError(f"{fmu}: {error}")
+    return result
 
 
 @dataclass(frozen=True)

@@ -70,20 +70,40 @@ def test_libcosim_runs_the_loop_to_its_stop_time_as_our_master_does(comparisons,
     assert worst <= TOLERANCE, (column, worst)
 
 
-def test_libcosim_errors_name_the_file_and_libcosims_reason(ssp_dir, tmp_path):
-    # the namespace declared on osp:Algorithm, as the SSDs once had it: libcosim reads the
-    # declaration as an algorithm of that name
-    source = ssp_dir / "strain_pi_ki55.ssp"
-    broken = tmp_path / "broken.ssp"
-    with zipfile.ZipFile(source) as src, zipfile.ZipFile(broken, "w") as dst:
+def _rewritten(source: Path, target: Path, old: bytes, new: bytes) -> Path:
+    """A copy of the .ssp `source` whose SSD has `old` replaced by `new`."""
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "SystemStructure.ssd":
-                data = data.replace(
-                    b"<osp:Algorithm>",
-                    b'<osp:Algorithm xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">',
-                )
+                assert old in data
+                data = data.replace(old, new)
             dst.writestr(item, data)
+    return target
+
+
+def test_an_fmu_failing_initialisation_stops_libcosim_with_an_error(ssp_dir, tmp_path):
+    # a bad parameter latches the FMU (fmus/_runtime/slave.py); its outputs read as 0, not
+    # as a None that would leave a Python error set in pythonfmu and abort the process
+    bad = _rewritten(
+        ssp_dir / "strain_pi_ki55.ssp",
+        tmp_path / "bad.ssp",
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
+    )
+    with pytest.raises(LibcosimError, match=r"bad\.ssp: libcosim stopped: .*wire"):
+        run(bad, stop=1.0)
+
+
+def test_libcosim_errors_name_the_file_and_libcosims_reason(ssp_dir, tmp_path):
+    # the namespace declared on osp:Algorithm, as the SSDs once had it: libcosim reads the
+    # declaration as an algorithm of that name
+    broken = _rewritten(
+        ssp_dir / "strain_pi_ki55.ssp",
+        tmp_path / "broken.ssp",
+        b"<osp:Algorithm>",
+        b'<osp:Algorithm xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">',
+    )
     with pytest.raises(LibcosimError, match=r"broken\.ssp: libcosim: Unknown algorithm"):
         run(broken)
 

@@ -136,7 +136,7 @@ class ModelSlave(Fmi2Slave):
                 values.append("" if kind == "String" else 0)
                 continue
             value = self._values[var.name]
-            if value is None and self._failure is None:  # an output in initialisation mode
+            if value is None:  # not calculated yet: initialisation mode, or it failed
                 if initial is None:
                     initial = self._initial_unknowns()
                 value = initial.get(var.name, "" if kind == "String" else 0)
@@ -147,9 +147,9 @@ class ModelSlave(Fmi2Slave):
         """Outputs before initialisation has finished, calculated from the parameters and
         inputs as they are now (FMI: outputs are initial unknowns, readable in initialisation
         mode; libcosim reads them there to set connected inputs). Empty if the model cannot be
-        built from them yet: the reason is reported by fmi2ExitInitializationMode. After a
-        failed initialisation outputs stay unset, as before (fmpy then raises on reading them,
-        which is how `sma-cosim characterise` notices the failure)."""
+        built from them yet (then 0: a None would leave a Python error set inside pythonfmu,
+        which aborts libcosim's process): the reason is reported by
+        fmi2ExitInitializationMode, as logged error, which hosts must watch."""
         try:
             params = {v.name: self._values[v.name] for v in self._parameters}
             outputs = self.model_class(params, log=lambda _message: None).step(
