@@ -198,3 +198,18 @@ def test_current_stays_within_100_and_650_mA_and_state_round_trips(commands, mea
     for r, y in replay:
         model.step({"command": r, "measurement": y}, 0.01)
     assert model.get_state() == expected
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["train-narma"], "give --feedback strain|resistance|power (repeatable) or --all"),
+        (["train-narma", "--all", "--epochs", "0"], "--epochs 0: must be > 0"),
+    ],
+)
+def test_train_narma_cli_reports_bad_input_in_one_line(capsys, argv, expected):
+    from harness.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"sma-cosim train-narma: error: {expected}"
