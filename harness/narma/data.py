@@ -7,16 +7,17 @@ Two records (140 MPa, 100 mA minimum current, spec 3 and 5):
 - the **ramp**, the thesis's characterisation: 100 -> 610 -> 100 mA at 0.22 mA/s (the 0 mA
   part of the thesis ramp is below the 100 mA minimum the thesis trained with);
 - **random steps** (an amplitude-modulated pseudo-random binary sequence, APRBS): levels
-  uniform in 100-650 mA held for log-uniform durations of 0.05-5 s. The ramp is
-  quasi-static: over the 20 ms the model predicts it never shows how the measurement answers
-  a change of current (the load's lag, the rate limits, the DAQ filter), which is exactly
-  what g has to learn; the random steps excite it over the whole current range and at the
+  uniform in 100-650 mA held for log-uniform durations of 0.01-5 s. The ramp is
+  quasi-static: over the 0.2 s the model predicts it never shows how the measurement
+  answers a change of current (the load's lag, the rate limits, the DAQ filter), which is
+  exactly what g has to learn; the random steps excite it over the whole current range and at the
   switching rates a controller produces. `ramp_only` trains on the ramp alone, as the
   thesis did.
 
-Examples are the companion form's rows at sample k: inputs y(k..k-n_y+1), u(k..k-n_u+1),
-the next current u(k+1) and the target y(k+d). Row k of a record holds the current applied
-over the step ending at t_k and the DAQ output at t_k, which is what the controller sees.
+Examples are the companion form's rows at sample k: the y and u delay lines (spaced `tap`
+samples, see `examples`), the next current u(k+1) and the target y(k+d). Row k of a
+record holds the current applied over the step ending at t_k and the DAQ output at t_k,
+which is what the controller sees.
 To keep Levenberg-Marquardt within minutes, every `stride`-th example is used (the ramp
 changes by 0.0022 mA per sample, so its neighbours carry almost the same information).
 Records are cut into 50 s blocks and every fourth block is held out for validation;
