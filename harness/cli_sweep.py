@@ -197,15 +197,18 @@ def cmd_sweep_benchmark(args: argparse.Namespace) -> int:
     ssp = _ssp_path(args.loop)
     print(
         f"{'workers':>7s} {'points':>6s} {'failed':>6s} {'wall (s)':>9s} {'s / point':>9s} "
-        f"{'speed-up':>8s} {'load avg':>8s}"
+        f"{'speed-up':>8s} {'overlap':>7s} {'load avg':>8s}"
     )
     for row in measure(ssp, args.grid, args.workers, args.stop, args.repeat):
         print(
             f"{row['workers']:7d} {row['points']:6d} {row['failed']:6d} {row['wall_s']:9.2f} "
-            f"{row['wall_s'] / row['points']:9.2f} {row['speedup']:8.2f} "
+            f"{row['wall_s'] / row['points']:9.2f} {row['speedup']:8.2f} {row['overlap']:7.2f} "
             f"{row['load_before']:8.2f}"
         )
-    print(f"{os.cpu_count()} cores; load avg: 1-minute load average before each sweep")
+    print(
+        f"{os.cpu_count()} cores; overlap: points running at once on average; "
+        "load avg: 1-minute load average before each sweep"
+    )
     return 0
 
 

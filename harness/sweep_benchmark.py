@@ -1,7 +1,8 @@
 """Benchmark (figures, not a test): wall time of one sweep on a Dask LocalCluster with 1 and
 with 2 worker processes, and the speed-up. The cluster's start-up is included (that is what a
 user waits for); the machine's load average is printed beside, since other work on a shared
-machine takes cores away from the workers."""
+machine takes cores away from the workers. `overlap` (the points' own wall times summed,
+over the sweep's) shows whether the workers did run side by side."""
 
 import os
 import tempfile
@@ -34,6 +35,8 @@ def measure(
             if n not in best or wall < best[n]["wall_s"]:
                 best[n] = {"workers": n, "points": len(points), "failed": failed, "wall_s": wall}
                 best[n]["load_before"] = load
+                # points running at once on average: 2 with two workers that ran side by side
+                best[n]["overlap"] = float(summary["wall_s"].sum()) / wall
     rows = [best[n] for n in workers]
     base = rows[0]["wall_s"]
     for row in rows:

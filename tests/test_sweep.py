@@ -177,6 +177,7 @@ def test_the_sweep_benchmark_reports_every_worker_count(ssp_dir):
     rows = measure(ssp_dir / f"{LOOP}.ssp", ["controller.Ki=40,70"], workers=[0, 0], stop=1.0)
     assert [r["workers"] for r in rows] == [0, 0] and rows[0]["speedup"] == 1.0
     assert all(r["points"] == 2 and r["failed"] == 0 and r["wall_s"] > 0 for r in rows)
+    assert all(0 < r["overlap"] <= 1.0 for r in rows)  # in this process: one point at a time
 
 
 def test_bad_sweep_arguments_are_one_line_errors(ssp_dir, tmp_path, capsys):
