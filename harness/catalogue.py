@@ -183,9 +183,7 @@ def narma_loop(name: str, feedback: str, summary: str) -> System:
 def indirect_loop(name: str, via: str, kp: float, ki: float, summary: str) -> System:
     profile, stop = THESIS_PROFILES["strain"]
     unit = FEEDBACK_UNITS[via]
-    map_params = (
-        {} if via == "resistance" else ssv.read(PARAMETERS / "map_strain_to_power_140MPa.ssv")
-    )
+    map_params = ssv.read(PARAMETERS / f"map_strain_to_{via}_140MPa.ssv")
     params = {"Kp": kp, "Ki": ki}
     if via == "resistance":
         params |= {"positive_feedback": True, "output_min": RESISTANCE_MIN_CURRENT}

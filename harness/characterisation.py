@@ -14,6 +14,9 @@ import numpy as np
 from fmpy import simulate_fmu
 from fmpy.util import write_csv
 
+from fmus.controllers.command_map import STRAIN_TO_RESISTANCE as _MAP_STRAIN_TO_RESISTANCE
+from fmus.controllers.pi import INVERSE_POWER as _PI_INVERSE_POWER
+
 from .fmi_host import rearm_logger_proxy
 from .fmu_log import FmuLog
 
@@ -30,9 +33,10 @@ OUTPUTS = (
     "stress",
 )
 
-# Thesis polynomials (spec 2.1), used to check the plant, not inside it.
-INVERSE_POWER = (-0.08932, 2.035, -18.82, 128.7, 68.97)  # C(mA) from P(W/m), highest first
-STRAIN_TO_RESISTANCE = (0.235, -1.84, 5.49, -7.77, 3.37, 28.4)  # R(Ohm/m) from strain(%)
+# Thesis polynomials (spec 2.1), used to check the plant, not inside it; highest power first
+# for np.polyval (their one source is the controller FMUs' defaults, lowest power first).
+INVERSE_POWER = tuple(reversed(_PI_INVERSE_POWER))  # C(mA) from P(W/m)
+STRAIN_TO_RESISTANCE = tuple(reversed(_MAP_STRAIN_TO_RESISTANCE))  # R(Ohm/m) from strain(%)
 
 
 class SimulationError(RuntimeError):

@@ -1,6 +1,9 @@
 """Design-time fits on the plant's ramp characterisation (spec 2.1, 5), as the thesis did in
 MATLAB: the inverse models of the feed-forward controller (current from strain and from
-resistance, heating and cooling branch) and the strain -> power map of indirect control.
+resistance, heating and cooling branch) and the strain -> resistance and strain -> power
+maps of indirect control. The thesis's own strain -> resistance polynomial is the
+CommandMap's default, but it was fitted on the thesis's wire: on this plant it is up to
+0.47 Ohm/m (0.3 % strain) off the mid-line, so the catalogue's loop uses the refit.
 
 Fits run on the wire FMU's own characterisation (harness.characterisation) and are written
 as SSP parameter sets under ssp/parameters/, which the loops bind to the FMUs.
@@ -18,7 +21,8 @@ from . import ssv
 #: Part of each branch's swing that the inverse models are fitted on: the transformation
 #: without its flat tails, where current is not a function of the feedback variable.
 FIT_RANGE = (0.02, 0.98)
-STRAIN_POWER_DEGREE = 3
+#: Orders of the strain maps, as the thesis's: 5th for resistance, 3rd for power (spec 2.1).
+STRAIN_MAP_DEGREE = {"resistance": 5, "power": 3}
 
 
 def _transformation_part(result, mask, variable: str) -> tuple[np.ndarray, np.ndarray]:
@@ -49,24 +53,25 @@ def fit_branch_inverse(result: np.ndarray, variable: str) -> BranchInverse:
     return BranchInverse(fits[0], fits[1], center, scale, low, high)
 
 
-def fit_strain_to_power(result: np.ndarray) -> tuple[tuple[float, ...], float, float]:
-    """Third-order mid-line of power against strain between the two branches."""
+def fit_strain_map(result: np.ndarray, variable: str) -> tuple[tuple[float, ...], float, float]:
+    """Mid-line of a feedback variable against strain between the two branches (the thesis's
+    indirect-control maps): (coefficients lowest power first, strain min, strain max)."""
     branches = ch.Branches.of(result)
     top = float(result["strain"].max())
     strain = np.linspace(FIT_RANGE[0] * top, FIT_RANGE[1] * top, 400)
 
-    def power_at(mask):
-        s, p = result["strain"][mask], result["power"][mask]
+    def value_at(mask):
+        s, y = result["strain"][mask], result[variable][mask]
         s, first = np.unique(s, return_index=True)
-        return np.interp(strain, s, p[first])
+        return np.interp(strain, s, y[first])
 
-    mid = 0.5 * (power_at(branches.heating) + power_at(branches.cooling))
-    coefficients = np.polynomial.polynomial.polyfit(strain, mid, STRAIN_POWER_DEGREE)
+    mid = 0.5 * (value_at(branches.heating) + value_at(branches.cooling))
+    coefficients = np.polynomial.polynomial.polyfit(strain, mid, STRAIN_MAP_DEGREE[variable])
     return tuple(float(c) for c in coefficients), 0.0, top
 
 
 def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> list[Path]:
-    """Characterise the plant, fit, and write the three parameter sets; return their paths."""
+    """Characterise the plant, fit, and write the four parameter sets; return their paths."""
     result = ch.run_ramp(fmu, parameters)
     written = []
     for variable in ("strain", "resistance"):
@@ -80,16 +85,17 @@ def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> l
             f"characterisation at load {load}; for the PIFeedForward FMU",
         )
         written.append(path)
-    coefficients, low, high = fit_strain_to_power(result)
-    values = {f"c{i}": (coefficients[i] if i < len(coefficients) else 0.0) for i in range(6)}
-    values |= {"input_min": low, "input_max": high}
-    path = out / f"map_strain_to_power_{load}.ssv"
-    ssv.write(
-        path,
-        f"map_strain_to_power_{load}",
-        values,
-        f"Strain (%) to power (W/m) mid-line fitted on the wire FMU's ramp "
-        f"characterisation at load {load}; for the CommandMap FMU",
-    )
-    written.append(path)
+    for variable, unit in (("resistance", "Ohm/m"), ("power", "W/m")):
+        coefficients, low, high = fit_strain_map(result, variable)
+        values = {f"c{i}": (coefficients[i] if i < len(coefficients) else 0.0) for i in range(6)}
+        values |= {"input_min": low, "input_max": high}
+        path = out / f"map_strain_to_{variable}_{load}.ssv"
+        ssv.write(
+            path,
+            f"map_strain_to_{variable}_{load}",
+            values,
+            f"Strain (%) to {variable} ({unit}) mid-line fitted on the wire FMU's ramp "
+            f"characterisation at load {load}; for the CommandMap FMU",
+        )
+        written.append(path)
     return written

@@ -1,6 +1,7 @@
 """The thesis loops run from their SSPs (140 MPa design, noise on): what the product
-reproduces. What it does not yet reproduce (resistance PI settling inside 2 %, strain via
-power, every Ki 110 step faster than Ki 55) is stated in the README, not asserted here."""
+reproduces, judged per step on the wire's own output (harness.metrics). What it does not
+reproduce (PI + feed-forward faster than PI on the second heating step; strain via power
+within the hysteresis) is stated in the README, not asserted here."""
 
 import numpy as np
 import pytest
@@ -9,15 +10,28 @@ from numpy.lib.stride_tricks import sliding_window_view
 from harness import metrics
 from harness.catalogue import PARAMETERS
 
+DIRECT = [
+    "strain_pi_ki55",
+    "strain_pi_ki110",
+    "strain_piff",
+    "resistance_pi_ki35",
+    "resistance_pi_ki70",
+    "resistance_piff",
+    "power_pi_ki49",
+    "power_pi_ki99",
+    "power_piff",
+]
+INDIRECT = ["strain_via_resistance", "strain_via_power"]
 
-def _steps(result):
-    rows = metrics.loop_metrics(result)
+
+def _steps(result, signal=None):
+    rows = [r for r in metrics.loop_metrics(result) if signal is None or r.signal == signal]
     assert rows, "no command steps found"
     return rows
 
 
-@pytest.mark.parametrize("loop", ["strain_pi_ki55", "strain_pi_ki110", "strain_piff"])
-def test_strain_loops_settle_on_every_step(loop_results, loop):
+@pytest.mark.parametrize("loop", DIRECT)
+def test_every_step_of_the_direct_loops_settles_within_2_percent(loop_results, loop):
     for step in _steps(loop_results(loop)):
         assert step.settled, step
         assert step.steady_state_error < 2.0, step
@@ -28,16 +42,10 @@ def test_feedforward_speeds_up_the_first_heating_step(loop_results):
     assert ff[0].rise_time < 0.2 * pi[0].rise_time
 
 
-def test_higher_integral_gain_rises_faster_from_rest(loop_results):
+def test_higher_integral_gain_rises_faster_on_every_step(loop_results):
     slow, fast = _steps(loop_results("strain_pi_ki55")), _steps(loop_results("strain_pi_ki110"))
-    assert fast[0].rise_time < slow[0].rise_time
-
-
-@pytest.mark.parametrize("loop", ["power_pi_ki49", "power_pi_ki99", "power_piff"])
-def test_power_loops_settle_on_every_step(loop_results, loop):
-    for step in _steps(loop_results(loop)):
-        assert step.settled, step
-        assert step.steady_state_error < 2.0, step
+    for a, b in zip(slow, fast, strict=True):
+        assert b.rise_time < a.rise_time, (a, b)
 
 
 def test_power_feedforward_overshoots_more_than_pi(loop_results):
@@ -45,35 +53,50 @@ def test_power_feedforward_overshoots_more_than_pi(loop_results):
     assert max(s.overshoot for s in ff) > max(s.overshoot for s in pi) + 2.0
 
 
-@pytest.mark.parametrize("loop", ["resistance_pi_ki35", "resistance_pi_ki70"])
-def test_resistance_loops_use_positive_feedback_and_track_on_average(loop_results, loop):
+@pytest.mark.parametrize("loop", ["resistance_pi_ki35", "resistance_pi_ki70", "resistance_piff"])
+def test_resistance_loops_are_positive_feedback(loop_results, loop):
     result = loop_results(loop)
     assert result.attrs["parameters"]["controller"]["positive_feedback"] is True
-    for step in _steps(result):
-        assert step.steady_state_error < 2.0, step
+    # more current, less resistance: the last step (a rise of the command) cut the current
+    cut = result[result.time > 150.0]["load.current"].mean()
+    assert cut < result[(result.time > 100.0) & (result.time < 150.0)]["load.current"].mean()
 
 
-@pytest.mark.parametrize("loop", ["strain_via_resistance", "strain_via_power"])
-def test_indirect_loops_report_the_strain_error_of_every_step(loop_results, loop):
-    strain = [s for s in _steps(loop_results(loop)) if s.signal == "strain (indirect)"]
-    assert [s.command for s in strain] == [1.5, 2.5, 1.0, 0.0]
-    assert all(np.isfinite(s.steady_state_error) for s in strain)
+def test_resistance_feedback_reads_noisier_than_strain_and_power(loop_results):
+    def noise(loop):
+        return np.mean([s.noise for s in _steps(loop_results(loop))])
+
+    assert noise("resistance_pi_ki35") > 5 * noise("power_pi_ki49")
+    assert noise("resistance_pi_ki35") > 5 * noise("strain_pi_ki55")
 
 
-@pytest.mark.parametrize(
-    ("loop", "variant"),
-    [
-        ("strain_pi_ki55", "load_90MPa"),
-        ("strain_pi_ki55", "load_spring"),
-        ("power_pi_ki49", "load_90MPa"),
-        ("power_pi_ki49", "load_210MPa"),
-        ("power_pi_ki49", "load_spring"),
-    ],
-)
+def test_strain_via_resistance_follows_the_strain_command(loop_results):
+    steps = _steps(loop_results("strain_via_resistance"), "strain (indirect)")
+    assert [s.command for s in steps] == [1.5, 2.5, 1.0, 0.0]
+    for step in steps:
+        assert step.steady_state_error < 5.0, step
+
+
+def test_strain_via_power_moves_the_strain_the_commanded_way_on_every_step(loop_results):
+    result = loop_results("strain_via_power")
+    steps = _steps(result, "strain (indirect)")
+    assert [s.command for s in steps] == [1.5, 2.5, 1.0, 0.0]
+    levels = [
+        result[(result.time > t + 40.0) & (result.time < t + 50.0)]["wire.strain"].mean()
+        for t in (0.0, 50.0, 100.0, 150.0)
+    ]
+    moves = np.diff([0.0, *levels])
+    assert np.all(np.sign(moves) == np.sign(np.diff([0.0, 1.5, 2.5, 1.0, 0.0])))
+    assert all(np.isfinite(s.steady_state_error) for s in steps)  # reported by --metrics
+
+
+@pytest.mark.parametrize("variant", ["load_90MPa", "load_210MPa", "load_spring"])
+@pytest.mark.parametrize("loop", DIRECT)
 def test_140_MPa_gains_settle_under_other_loads(loop_results, loop, variant):
     result = loop_results(loop, str(PARAMETERS / f"{variant}.ssv"))
     for step in _steps(result):
         assert step.settled, (variant, step)
+        assert step.steady_state_error < 2.0, (variant, step)
 
 
 def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(ssp_dir):
@@ -99,9 +122,14 @@ def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(ssp_dir):
         assert outside.max() <= tolerance * (a.max() - a.min()), column
 
 
-@pytest.mark.parametrize("loop", ["strain_pi_ki55", "power_pi_ki49"])
+@pytest.mark.parametrize("loop", DIRECT + INDIRECT)
 def test_jacobi_settles_where_gauss_seidel_does(loop_results, loop):
     gs, jacobi = _steps(loop_results(loop)), _steps(loop_results(loop, algorithm="jacobi"))
+    indirect = loop in INDIRECT
     for a, b in zip(gs, jacobi, strict=True):
         # the extra delays change a hysteretic loop's transient, not where it settles
-        assert abs(a.steady_state_error - b.steady_state_error) < 2.0
+        assert abs(a.steady_state_error - b.steady_state_error) < (5.0 if indirect else 2.0)
+        # Jacobi adds a step of dead time per link (4 more around the loop): the power loop,
+        # whose thesis gain leaves the least margin, then rings on; the others still settle
+        if not indirect and not loop.startswith("power"):
+            assert b.settled, b

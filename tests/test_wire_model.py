@@ -42,21 +42,47 @@ def test_strain_falls_at_most_at_the_relaxation_rate_limit():
     assert start < 1e-6  # it did cool down
 
 
-def test_current_reversal_mid_transformation_holds_strain_until_the_cooling_branch():
-    wire = SmaWire()
-    up = np.linspace(0.0, 450.0, 4501)
-    run(wire, up, 1.0)  # quasi-static heating to mid-transformation
+#: The bare structure of spec 2.2: x frozen inside the loop, temperature following I at once.
+BARE = {"minor_slope": 0.0, "tau_thermal": 0.0}
+
+
+def _reverse_mid_transformation(params):
+    """Heat quasi-statically to 450 mA, then return (wire, strain held, x, cooling crossing)."""
+    wire = SmaWire(params)
+    run(wire, np.linspace(0.0, 450.0, 4501), 1.0)
     x_mid = wire.x
     assert 0.2 < x_mid < 0.8
-    held = wire.outputs(450.0)["strain"]
     i_m = (DEFAULTS["I_Ms"] + DEFAULTS["I_Mf"]) / 2
     a_m = 2 * math.log(99) / (DEFAULTS["I_Ms"] - DEFAULTS["I_Mf"])
     crossing = i_m + math.log(x_mid / (1 - x_mid)) / a_m  # where x_c(I) = x_mid
-    down = np.linspace(450.0, crossing + 2.0, 2000)
-    out = run(wire, down, 1.0)
+    return wire, wire.outputs(450.0)["strain"], crossing
+
+
+def test_current_reversal_mid_transformation_holds_strain_until_the_cooling_branch():
+    wire, held, crossing = _reverse_mid_transformation(BARE)
+    out = run(wire, np.linspace(450.0, crossing + 2.0, 2000), 1.0)
     assert np.abs(out["strain"] - held).max() < 1e-12  # horizontal minor loop, no jump
     out = run(wire, np.linspace(crossing, crossing - 20.0, 200), 1.0)
     assert out["strain"][-1] < held - 0.1  # on the cooling branch it falls
+
+
+def test_inside_the_loop_strain_creeps_with_current_at_the_minor_slope():
+    wire, held, _ = _reverse_mid_transformation({})
+    down = np.linspace(450.0, 430.0, 2001)  # 20 mA back into the loop, quasi-static
+    out = run(wire, down, 1.0)
+    x = wire.x
+    creep = DEFAULTS["minor_slope"] * 4 * x * (1 - x) * DEFAULTS["strain_max"]  # % per mA
+    # from 2 mA in (the lagged temperature has turned by then) to 20 mA in
+    assert out["strain"][200] - out["strain"][-1] == pytest.approx(creep * 18.0, rel=0.02)
+    steps = np.abs(np.diff(np.concatenate([[held], out["strain"]])))
+    assert steps.max() < 0.01  # no jump at the reversal (switching branches would jump ~1 %)
+
+
+def test_temperature_lags_a_current_step_by_the_thermal_time_constant():
+    wire = SmaWire()
+    tau = DEFAULTS["tau_thermal"]
+    run(wire, [400.0] * round(tau / 0.01), 0.01)  # one time constant
+    assert wire.heat == pytest.approx(400.0**2 * (1 - math.exp(-1.0)), rel=1e-9)
 
 
 def _loop(params) -> tuple[float, float, float]:
@@ -88,20 +114,34 @@ def test_bias_spring_limits_the_strain_to_the_thesis_value_at_800_mA():
     assert out["stress"][-1] > out["stress"][0]
 
 
-@pytest.mark.parametrize("params", [{}, BIAS_SPRING], ids=["dead weight", "bias spring"])
-def test_results_do_not_depend_on_the_communication_step(params):
-    # Inputs change only every 10 ms, so 1 ms and 10 ms steps see identical inputs.
+def _strain_trace(params, dt: float) -> np.ndarray:
+    """Strain every 10 ms of a current profile that changes every 0.5 s, stepped at dt."""
     profile = [0.0, 650.0, 400.0, 0.0, 500.0, 300.0]
-    coarse, fine = SmaWire(params), SmaWire(params)
-    a, b = [], []
+    wire, trace = SmaWire(params), []
+    per_sample = round(0.01 / dt)
     for level in profile:
         for _ in range(50):
-            a.append(coarse.step({"current": level}, 0.01)["strain"])
-            for _ in range(10):
-                last = fine.step({"current": level}, 0.001)["strain"]
-            b.append(last)
-    assert np.max(np.abs(np.array(a) - np.array(b))) < 1e-9
-    assert max(a) > 1.0  # the profile really moved the wire
+            for _ in range(per_sample):
+                last = wire.step({"current": level}, dt)["strain"]
+            trace.append(last)
+    return np.array(trace)
+
+
+@pytest.mark.parametrize(
+    "params", [BARE, {**BIAS_SPRING, **BARE}], ids=["dead weight", "bias spring"]
+)
+def test_bare_structure_does_not_depend_on_the_communication_step(params):
+    # Inputs change only every 10 ms, so 1 ms and 10 ms steps see identical inputs.
+    a, b = _strain_trace(params, 0.01), _strain_trace(params, 0.001)
+    assert np.max(np.abs(a - b)) < 1e-9
+    assert a.max() > 1.0  # the profile really moved the wire
+
+
+def test_thermal_lag_converges_with_the_step():
+    exact = _strain_trace({}, 0.0005)
+    error = {dt: np.max(np.abs(_strain_trace({}, dt) - exact)) for dt in (0.01, 0.005)}
+    assert error[0.01] < 0.02  # % strain at the thesis's 10 ms step
+    assert error[0.01] / error[0.005] > 1.8  # first order: halving the step halves it
 
 
 def test_external_force_stretches_the_wire_elastically():
@@ -154,7 +194,8 @@ def test_any_current_sequence_keeps_outputs_physical(currents, dt, params):
         assert all(math.isfinite(v) for v in out.values())
         assert 0.0 <= out["austenite_fraction"] <= 1.0
         assert out["strain"] <= DEFAULTS["strain_max"] + 1e-12
-        r_m = DEFAULTS["R_max"] + DEFAULTS["R_slope"] * (abs(current) - DEFAULTS["I_As"])
+        heating = math.sqrt(wire.heat)  # the martensite line follows the temperature
+        r_m = DEFAULTS["R_max"] + DEFAULTS["R_slope"] * (heating - DEFAULTS["I_As"])
         assert (
             min(DEFAULTS["R_A"], r_m) - 1e-9
             <= out["resistance"]

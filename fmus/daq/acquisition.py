@@ -41,9 +41,9 @@ DEFAULTS: dict[str, Any] = {
     "lvdt_gain": 1.0,  # V/mm: 10 V full scale over 10 mm, 0.3 um per ADC code
     "voltage_divider": 1.0,  # wire voltage / ADC voltage
     "noise": True,
-    "noise_voltage": 2e-4,  # V rms at the ADC input
-    "noise_shunt": 2e-3,  # V rms
-    "noise_lvdt": 2e-4,  # V rms
+    "noise_voltage": 1e-4,  # V rms at the ADC input
+    "noise_shunt": 1e-3,  # V rms: noise power 100x the voltage channel's (spec 4)
+    "noise_lvdt": 1e-4,  # V rms
     "seed": 1,
     "filter_order": 3,
     "cutoff": 5.0,  # Hz

@@ -1,12 +1,14 @@
-"""The SMA wire plant of the thesis (spec section 2), as one state: the austenite fraction x.
+"""The SMA wire plant of the thesis (spec section 2): the austenite fraction x and, for the
+heat balance in time, the wire's temperature (as an equivalent squared current).
 
 Structure (spec 2.2): heating and cooling branches are sigmoids of current,
 `x_h = s(a_A (I - I_A))`, `x_c = s(a_M (I - I_M))`, each at 1 % / 99 % at its start / finish
 current. Hysteresis with memory: x moves toward `clamp(x, min(x_h, x_c), max(x_h, x_c))`, so
-inside the loop it stays put (horizontal minor loops) and a current reversal never makes the
-strain jump. x moves no faster than `rate_heat / strain_max` rising and `rate_cool /
-strain_max` falling: the thesis's strain rate limits, which also give its resistance rate
-limits (1.356/s * 4.27 Ohm/m = 5.8 vs 6; 0.610/s * 4.27 = 2.6 vs 2.7).
+inside the loop it stays put (horizontal minor loops; tilted by the creep below) and a
+current reversal never makes the strain jump. x moves no faster than `rate_heat /
+strain_max` rising and `rate_cool / strain_max` falling: the thesis's strain rate limits,
+which also give its resistance rate limits (1.356/s * 4.27 Ohm/m = 5.8 vs 6;
+0.610/s * 4.27 = 2.6 vs 2.7).
 
 Outputs: strain `e = strain_max * x` (less the elastic stretch of a changing force, below);
 resistance per metre `R = R_A + (R_M(I) - R_A)(1 - x)` with the martensite line
@@ -32,10 +34,33 @@ external force input) stretches the wire elastically by dF / (n A E(x)), with th
 `1/E = x/E_A + (1-x)/E_M`. Against the thesis's bias spring this alone brings the maximum
 strain from 2.95 % to about 2.67 % (measured in the thesis: 2.6 %).
 
-Time stepping: inputs are held over a step. With a load that does not depend on the motion
-(no spring), the branch bounds are constant over the step and the rate-limited update is
-exact for any step size, so one update per step. With a spring, the stress depends on x and
-the step is split into equal sub-steps no longer than `max_substep` (1 ms by default).
+Heat balance in time (design choice): the temperature follows the Joule heating with one
+time constant, `tau_thermal dq/dt = I^2 - q` (q in mA^2, the squared current the wire's
+temperature corresponds to at steady state), and the branches, the minor-loop creep and
+the martensite line are driven by sqrt(q), not by I. 1 s is the order of a 0.2 mm wire in
+still air (rho c d / 4h with h ~ 150 W/m^2K gives 1-2 s; the datasheet's activation /
+relaxation times are 1 / 2.2 s) and keeps the spec 2.4 sine cycle nearly full at 0.3 Hz.
+Without it the strain and resistance loops with the thesis's Kp 300 oscillate: the bench's
+lags (load, DAQ filter, sampling) alone leave them with no gain margin.
+
+Minor loops (design choice): inside the hysteresis loop x creeps with the lagged current at
+`minor_slope * 4 x (1 - x)` per mA (0.002 at x = 0.5, a fifth of the heating branch's
+steepest slope, 0.0092 per mA; nothing at x = 0 or 1, so a cold wire heated below As stays
+put): minor loops are tilted, not horizontal. This matters for resistance feedback: with x
+frozen, the martensite line makes R rise with current inside the loop, the opposite sign of
+the transformation's drop, and a positive-feedback PI drifts across the loop and back
+forever (a limit cycle of about 80 mA). The thesis's resistance PI settled, so the real
+wire's minor loops cannot be flat; 0.002 is the smallest round value with which every
+resistance loop of the catalogue settles at 90, 140 and 210 MPa and against the spring
+(0.001 leaves some steps cycling). Setting both parameters to 0 gives the bare structure of
+spec 2.2.
+
+Time stepping: inputs are held over a step. The heat state is advanced exactly; the branch
+bounds are taken at mid-step (first order in the step: 0.015 % strain at most at 10 ms on
+full-range current steps; exact with tau_thermal = 0). With
+a load that does not depend on the motion (no spring) that is one update per step. With a
+spring, the stress depends on x and the step is split into equal sub-steps no longer than
+`max_substep` (1 ms by default).
 Heating depends on |I|; the voltage keeps the sign of I. A wire cannot push: negative
 tension is treated as slack (0 MPa) for the transformation shift and reported as 0.
 """
@@ -78,6 +103,8 @@ DEFAULTS: dict[str, Any] = {
     "C_A": 7.4,
     "T_amb": 25.0,  # degC
     "x0": 0.0,  # initial austenite fraction
+    "minor_slope": 0.002,  # 1/mA, slope of x inside the hysteresis loop (design choice)
+    "tau_thermal": 1.0,  # s, time constant of the wire's heat balance (design choice)
     "max_substep": 0.001,  # s
 }
 
@@ -102,7 +129,7 @@ def _sigmoid(z: float) -> float:
 class SmaWire(Model):
     """Pure model of one wire (or n identical wires sharing a load, driven by one current)."""
 
-    state_fields = ("x",)
+    state_fields = ("x", "heat")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
         p = {**DEFAULTS, **(params or {})}
@@ -135,6 +162,7 @@ class SmaWire(Model):
 
     def reset(self) -> None:
         self.x = float(self.params["x0"])
+        self.heat = 0.0  # mA^2: the squared current the wire's temperature corresponds to
 
     # --- load ---------------------------------------------------------------------------
 
@@ -190,15 +218,23 @@ class SmaWire(Model):
         i = abs(current)
         return _sigmoid(a_a * (i - i_a)), _sigmoid(a_m * (i - i_m))
 
-    def _advance(self, x: float, current: float, force_ext: float, h: float) -> float:
+    def _advance(self, x: float, current: float, creep: float, force_ext: float, h: float) -> float:
         stress = self._stress(self._strain(x, force_ext), force_ext)
         x_h, x_c = self.branch_targets(current, stress)
         lo, hi = (x_h, x_c) if x_h <= x_c else (x_c, x_h)
-        if x < lo:
-            return min(lo, x + self._rate_up * h)
-        if x > hi:
-            return max(hi, x - self._rate_down * h)
-        return x
+        target = min(max(x + creep, lo), hi)
+        if target > x:
+            return min(target, x + self._rate_up * h)
+        return max(target, x - self._rate_down * h)
+
+    def _heat_after(self, heat: float, current: float, h: float) -> float:
+        """Exact first-order heat balance over h with the current held: the temperature rise
+        is proportional to I^2 R, so the lag acts on I^2 (mA^2)."""
+        tau = self.params["tau_thermal"]
+        drive = current * current
+        if tau <= 0.0:
+            return drive
+        return drive + (heat - drive) * math.exp(-h / tau)
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
         current = inputs["current"]
@@ -206,20 +242,30 @@ class SmaWire(Model):
         x = self.x
         if dt > 0.0:
             if self.params["spring_rate"] == 0.0:
-                x = self._advance(x, current, force_ext, dt)
+                n, h = 1, dt
             else:
                 n = max(1, math.ceil(dt / self.params["max_substep"] - 1e-9))
                 h = dt / n
-                for _ in range(n):
-                    x = self._advance(x, current, force_ext, h)
-            self.x = x
+            heat = self.heat
+            slope = self.params["minor_slope"]
+            for _ in range(n):
+                # the branch target follows the temperature at mid-step
+                mid = math.sqrt(self._heat_after(heat, current, 0.5 * h))
+                end = self._heat_after(heat, current, h)
+                # only material that can still transform creeps: none at x = 0 or 1
+                creep = slope * 4.0 * x * (1.0 - x) * (math.sqrt(end) - math.sqrt(heat))
+                x = self._advance(x, mid, creep, force_ext, h)
+                heat = end
+            self.x, self.heat = x, heat
         return self.outputs(current, force_ext)
 
     def outputs(self, current: float, force_ext: float = 0.0) -> dict[str, float]:
         p = self.params
         x = self.x
         strain = self._strain(x, force_ext)
-        r_m = self._R0 + p["R_slope"] * abs(current)
+        # the martensite line rises with temperature, i.e. with the lagged current
+        heating = abs(current) if p["tau_thermal"] <= 0.0 else math.sqrt(self.heat)
+        r_m = self._R0 + p["R_slope"] * heating
         resistance = p["R_A"] + (r_m - p["R_A"]) * (1.0 - x)
         amps = current * 1e-3
         return {

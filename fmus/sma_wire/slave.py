@@ -62,6 +62,13 @@ VARIABLES = (
     _p("C_A", "MPa/K", "Clausius-Clapeyron slope of the austenite temperatures", **POSITIVE),
     _p("T_amb", "degC", "Ambient temperature of the heat balance", min=-273.15),
     _p("x0", "1", "Initial austenite fraction", min=0.0, max=1.0),
+    _p("minor_slope", "1/mA", "Slope of x vs current inside the hysteresis loop", **NON_NEGATIVE),
+    _p(
+        "tau_thermal",
+        "s",
+        "Thermal time constant of the wire (0: temperature follows I at once)",
+        **NON_NEGATIVE,
+    ),
     _p(
         "max_substep",
         "s",
