@@ -13,7 +13,10 @@ through libcosimc's C function directly, which returns how many it wrote.
 """
 
 import contextlib
+import dataclasses
+import json
 import math
+import sys
 import time
 import zipfile
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
@@ -64,6 +67,20 @@ def _samples(observer, slave: int, vr: int, count: int) -> tuple[np.ndarray, np.
     return np.array(times[:n], dtype=float) * 1e-9, np.array(values[:n])
 
 
+def _forget_fmu_modules(system) -> None:
+    """Drop the FMUs' Python modules that libcosim's run imported.
+
+    libcosim unpacks the FMUs into a temporary folder and deletes it after the run, while
+    Python keeps their modules by name (README: one version of each FMU type per process).
+    The next host in this process would then run code whose resource files are gone; so
+    the modules go, and the next instantiation imports them from its own resources.
+    """
+    for identifier in {Path(c.source).stem for c in system.components}:
+        for name in list(sys.modules):
+            if name == identifier or name.split(".")[0] == f"_smacosim_{identifier}":
+                del sys.modules[name]
+
+
 def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
     """Run `ssp` in libcosim from its start to `stop` (default: the SSD's stop time)."""
     from libcosimpy._internal import get_last_error_message
@@ -106,6 +123,8 @@ def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
     if time is None or not math.isclose(time[-1], stop, abs_tol=1e-9):
         reached = "nothing" if time is None else f"{time[-1]} s"
         raise LibcosimError(f"{ssp}: libcosim recorded up to {reached}, not {stop} s")
+    del observer, execution  # frees the FMU instances
+    _forget_fmu_modules(system)
     frame = pd.DataFrame({"time": time, **columns})
     with contextlib.suppress(Exception):
         frame.attrs["versions"] = {"libcosimpy": version("libcosimpy")}
@@ -229,8 +248,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser("python3 -m harness.libcosim_run", description=main.__doc__)
     parser.add_argument("ssp", nargs="*", help="default: dist/ssp/*.ssp")
     parser.add_argument("--plot", metavar="PNG", help="picture of the first SSP's comparison")
+    parser.add_argument("--json", action="store_true", help="one JSON comparison per line")
     args = parser.parse_args(argv)
     paths = args.ssp or sorted(str(p) for p in Path("dist/ssp").glob("*.ssp"))
+    if args.json:
+        for path in paths:
+            print(json.dumps(dataclasses.asdict(compare(path))), flush=True)
+        return
     header = f"{'loop':28s} {'stop (s)':>8s} {'libcosim (s)':>12s} {'harness (s)':>11s}"
     print(f"{header}  worst deviation")
     for path in paths:

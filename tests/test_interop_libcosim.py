@@ -6,19 +6,22 @@ outputs of the previous communication point, one step of delay on every connecti
 Gauss-Seidel has none. So libcosim is compared with the master's Jacobi run, started from
 the inputs libcosim propagated during initialisation (see harness.libcosim_run), within
 `TOLERANCE` of each signal's range, for every recorded signal: the feedback, the current and
-all the others. The loops run in two worker processes: libcosim's 200 s runs take seconds.
+all the others. Each loop runs in its own process, two at a time: libcosim's 200 s runs take
+seconds, and a crash fails that loop only.
 """
 
-import multiprocessing
+import json
+import subprocess
+import sys
 import zipfile
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from harness.catalogue import LOOPS
 from harness.fmi_host import SlaveInstance
-from harness.libcosim_run import TOLERANCE, LibcosimError, compare, run
+from harness.libcosim_run import TOLERANCE, Comparison, LibcosimError, run
 
 
 def _closed(system) -> bool:
@@ -38,18 +41,25 @@ def _signals(system) -> list[str]:
     return [*feedback, "load.current", "daq.current"]
 
 
+def _compare_in_a_process(ssp: Path):
+    """harness.libcosim_run's comparison in its own process: a crash fails one loop only."""
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.libcosim_run", "--json", str(ssp)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    if done.returncode != 0:
+        tail = "\n".join(done.stderr.strip().splitlines()[-5:])
+        return AssertionError(f"{ssp.name}: exit status {done.returncode}: {tail}")
+    return Comparison(**json.loads(done.stdout.splitlines()[-1]))
+
+
 @pytest.fixture(scope="module")
 def comparisons(ssp_dir):
-    context = multiprocessing.get_context("spawn")  # no FMU state forked from this process
-    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-        futures = {name: pool.submit(compare, ssp_dir / f"{name}.ssp") for name in CLOSED}
-        results = {}
-        for name, future in futures.items():
-            try:
-                results[name] = future.result()
-            except Exception as exc:  # reported by that loop's test
-                results[name] = exc
-    return results
+    with ThreadPoolExecutor(max_workers=2) as pool:  # two processes at a time
+        futures = {n: pool.submit(_compare_in_a_process, ssp_dir / f"{n}.ssp") for n in CLOSED}
+        return {name: future.result() for name, future in futures.items()}
 
 
 def test_the_catalogue_has_closed_loops():
