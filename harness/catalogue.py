@@ -180,10 +180,13 @@ def narma_loop(name: str, feedback: str, summary: str) -> System:
     return System(name, summary, components, connections, stop)
 
 
-def indirect_loop(name: str, via: str, kp: float, ki: float, summary: str) -> System:
+def indirect_loop(
+    name: str, via: str, kp: float, ki: float, summary: str, branches: bool = False
+) -> System:
     profile, stop = THESIS_PROFILES["strain"]
     unit = FEEDBACK_UNITS[via]
-    map_params = ssv.read(PARAMETERS / f"map_strain_to_{via}_140MPa.ssv")
+    fitted = f"map_strain_to_{via}{'_branches' if branches else ''}_140MPa.ssv"
+    map_params = ssv.read(PARAMETERS / fitted)
     params = {"Kp": kp, "Ki": ki}
     if via == "resistance":
         params |= {"positive_feedback": True, "output_min": RESISTANCE_MIN_CURRENT}
@@ -280,6 +283,18 @@ _add(
     "Indirect strain control: strain -> power map, power PI Kp 100 Ki 99",
     lambda: indirect_loop(
         "strain_via_power", "power", 100.0, 99.0, LOOPS["strain_via_power"].summary
+    ),
+)
+_add(
+    "strain_via_power_branches",
+    "Indirect strain control via power, heating/cooling-branch map (beyond the thesis)",
+    lambda: indirect_loop(
+        "strain_via_power_branches",
+        "power",
+        100.0,
+        99.0,
+        LOOPS["strain_via_power_branches"].summary,
+        branches=True,
     ),
 )
 _add(

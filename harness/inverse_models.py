@@ -53,9 +53,8 @@ def fit_branch_inverse(result: np.ndarray, variable: str) -> BranchInverse:
     return BranchInverse(fits[0], fits[1], center, scale, low, high)
 
 
-def fit_strain_map(result: np.ndarray, variable: str) -> tuple[tuple[float, ...], float, float]:
-    """Mid-line of a feedback variable against strain between the two branches (the thesis's
-    indirect-control maps): (coefficients lowest power first, strain min, strain max)."""
+def _branch_values(result: np.ndarray, variable: str) -> tuple[np.ndarray, np.ndarray, ...]:
+    """(strain grid, variable on the heating branch, on the cooling branch) over FIT_RANGE."""
     branches = ch.Branches.of(result)
     top = float(result["strain"].max())
     strain = np.linspace(FIT_RANGE[0] * top, FIT_RANGE[1] * top, 400)
@@ -65,13 +64,32 @@ def fit_strain_map(result: np.ndarray, variable: str) -> tuple[tuple[float, ...]
         s, first = np.unique(s, return_index=True)
         return np.interp(strain, s, y[first])
 
-    mid = 0.5 * (value_at(branches.heating) + value_at(branches.cooling))
-    coefficients = np.polynomial.polynomial.polyfit(strain, mid, STRAIN_MAP_DEGREE[variable])
-    return tuple(float(c) for c in coefficients), 0.0, top
+    return strain, value_at(branches.heating), value_at(branches.cooling)
+
+
+def _fit(strain: np.ndarray, values: np.ndarray, degree: int) -> tuple[float, ...]:
+    return tuple(float(c) for c in np.polynomial.polynomial.polyfit(strain, values, degree))
+
+
+def fit_strain_map(result: np.ndarray, variable: str) -> tuple[tuple[float, ...], float, float]:
+    """Mid-line of a feedback variable against strain between the two branches (the thesis's
+    indirect-control maps): (coefficients lowest power first, strain min, strain max)."""
+    strain, heating, cooling = _branch_values(result, variable)
+    mid = 0.5 * (heating + cooling)
+    return _fit(strain, mid, STRAIN_MAP_DEGREE[variable]), 0.0, float(result["strain"].max())
+
+
+def fit_strain_map_branches(result: np.ndarray, variable: str) -> dict[str, float | bool]:
+    """CommandMap parameters of a two-branch map (heating c, cooling cool_c; 5th order)."""
+    strain, heating, cooling = _branch_values(result, variable)
+    values: dict[str, float | bool] = {"branches": True}
+    for prefix, branch in (("c", heating), ("cool_c", cooling)):
+        values |= {f"{prefix}{i}": c for i, c in enumerate(_fit(strain, branch, DEGREE))}
+    return values | {"input_min": 0.0, "input_max": float(result["strain"].max())}
 
 
 def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> list[Path]:
-    """Characterise the plant, fit, and write the four parameter sets; return their paths."""
+    """Characterise the plant, fit, and write the five parameter sets; return their paths."""
     result = ch.run_ramp(fmu, parameters)
     written = []
     for variable in ("strain", "resistance"):
@@ -98,4 +116,13 @@ def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> l
             f"characterisation at load {load}; for the CommandMap FMU",
         )
         written.append(path)
+    path = out / f"map_strain_to_power_branches_{load}.ssv"
+    ssv.write(
+        path,
+        f"map_strain_to_power_branches_{load}",
+        fit_strain_map_branches(result, "power"),
+        f"Strain (%) to power (W/m) on the heating and on the cooling branch, fitted on the "
+        f"wire FMU's ramp characterisation at load {load}; for the CommandMap FMU",
+    )
+    written.append(path)
     return written

@@ -221,21 +221,38 @@ def test_command_map_is_the_thesis_strain_to_resistance_polynomial():
     assert STRAIN_RANGE[1] == WIRE["strain_max"]
 
 
-def test_fitted_strain_to_power_map_is_the_midline_of_the_loop():
-    cmap = CommandMap(ssv.read(PARAMETER_SETS / "map_strain_to_power_140MPa.ssv"))
+def _power_branches(strain):
+    """Power on the heating and the cooling branch of a quasi-static ramp, at `strain`."""
     current = np.linspace(0.0, 610.0, 3051)
     wire = SmaWire()
     heating = [wire.step({"current": i}, 1.0) for i in current]
     cooling = [wire.step({"current": i}, 1.0) for i in current[::-1]]
 
-    def power_at(rows, strain):
+    def power_at(rows):
         s = np.array([r["strain"] for r in rows])
         p = np.array([r["power"] for r in rows])
         s, first = np.unique(s, return_index=True)
         return np.interp(strain, s, p[first])
 
+    return power_at(heating), power_at(cooling)
+
+
+def test_fitted_strain_to_power_map_is_the_midline_of_the_loop():
+    cmap = CommandMap(ssv.read(PARAMETER_SETS / "map_strain_to_power_140MPa.ssv"))
     strain = np.linspace(0.1, 2.8, 100)
-    hot, cold = power_at(heating, strain), power_at(cooling, strain)
+    hot, cold = _power_branches(strain)
     mapped = np.array([cmap.step({"input": s}, 0.0)["output"] for s in strain])
     assert np.all(cold < mapped) and np.all(mapped < hot)  # inside the hysteresis loop
     assert np.max(np.abs(mapped - (hot + cold) / 2)) < 0.2  # on its mid-line, W/m
+
+
+def test_branch_map_follows_the_heating_branch_up_and_the_cooling_branch_down():
+    cmap = CommandMap(ssv.read(PARAMETER_SETS / "map_strain_to_power_branches_140MPa.ssv"))
+    strain = np.linspace(0.1, 2.8, 100)
+    hot, cold = _power_branches(strain)
+    up = np.array([cmap.step({"input": s}, 0.0)["output"] for s in strain])
+    down = np.array([cmap.step({"input": s}, 0.0)["output"] for s in strain[::-1]])[::-1]
+    assert np.max(np.abs(up - hot)) < 0.1  # W/m
+    assert np.max(np.abs(down[:-1] - cold[:-1])) < 0.1  # the turn itself is still "up"
+    # a held input keeps the branch it arrived on
+    assert cmap.step({"input": 1.0}, 0.0)["output"] == cmap.step({"input": 1.0}, 0.0)["output"]

@@ -21,7 +21,7 @@ DIRECT = [
     "power_pi_ki99",
     "power_piff",
 ]
-INDIRECT = ["strain_via_resistance", "strain_via_power"]
+INDIRECT = ["strain_via_resistance", "strain_via_power", "strain_via_power_branches"]
 
 
 def _steps(result, signal=None):
@@ -90,6 +90,13 @@ def test_strain_via_power_moves_the_strain_the_commanded_way_on_every_step(loop_
     assert all(np.isfinite(s.steady_state_error) for s in steps)  # reported by --metrics
 
 
+def test_strain_via_power_with_branch_maps_follows_the_strain_command(loop_results):
+    steps = _steps(loop_results("strain_via_power_branches"), "strain (indirect)")
+    assert [s.command for s in steps] == [1.5, 2.5, 1.0, 0.0]
+    for step in steps:
+        assert step.steady_state_error < 5.0, step
+
+
 @pytest.mark.parametrize("variant", ["load_90MPa", "load_210MPa", "load_spring"])
 @pytest.mark.parametrize("loop", DIRECT)
 def test_140_MPa_gains_settle_under_other_loads(loop_results, loop, variant):
@@ -126,9 +133,11 @@ def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(ssp_dir):
 def test_jacobi_settles_where_gauss_seidel_does(loop_results, loop):
     gs, jacobi = _steps(loop_results(loop)), _steps(loop_results(loop, algorithm="jacobi"))
     indirect = loop in INDIRECT
+    # the extra delays change a hysteretic loop's transient, not where it settles; through
+    # a ringing power loop (below) the indirect strain lands up to 10 % of a step apart
+    tolerance = 10.0 if "via_power" in loop else 5.0 if indirect else 2.0
     for a, b in zip(gs, jacobi, strict=True):
-        # the extra delays change a hysteretic loop's transient, not where it settles
-        assert abs(a.steady_state_error - b.steady_state_error) < (5.0 if indirect else 2.0)
+        assert abs(a.steady_state_error - b.steady_state_error) < tolerance, (a, b)
         # Jacobi adds a step of dead time per link (4 more around the loop): the power loop,
         # whose thesis gain leaves the least margin, then rings on; the others still settle
         if not indirect and not loop.startswith("power"):

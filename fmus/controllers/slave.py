@@ -98,6 +98,21 @@ MAP_VARIABLES = (
     ),
     parameter(command_map.DEFAULTS, "input_min", "", f"Input clamped below, {MAP_UNIT}"),
     parameter(command_map.DEFAULTS, "input_max", "", f"Input clamped above, {MAP_UNIT}"),
+    parameter(
+        command_map.DEFAULTS,
+        "branches",
+        "1",
+        "Heating map c after a rise of the input, cooling map cool_c after a fall",
+    ),
+    *(
+        parameter(
+            command_map.DEFAULTS,
+            f"cool_c{i}",
+            "",
+            f"Cooling-branch coefficient of input^{i} (with branches), {MAP_UNIT}",
+        )
+        for i in range(6)
+    ),
     Variable("output", "output", "", f"sum(c_i input^i), {MAP_UNIT}"),
 )
 
