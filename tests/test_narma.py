@@ -213,3 +213,22 @@ def test_train_narma_cli_reports_bad_input_in_one_line(capsys, argv, expected):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"sma-cosim train-narma: error: {expected}"
+
+
+def test_a_second_fmu_instance_reads_weights_from_its_own_resources(fmu_dir, tmp_path):
+    """Python caches the FMU's modules by name: after the first unpacked copy is removed,
+    an instance unpacked elsewhere must still find the weight files in its own resources."""
+    import shutil
+
+    from fmpy import extract
+
+    first = extract(str(fmu_dir / "NarmaL2.fmu"), unzipdir=str(tmp_path / "first"))
+    with SlaveInstance(fmu_dir / "NarmaL2.fmu", "first", unzip_dir=first) as fmu:
+        fmu.initialize()
+    shutil.rmtree(first)
+    second = extract(str(fmu_dir / "NarmaL2.fmu"), unzipdir=str(tmp_path / "second"))
+    with SlaveInstance(fmu_dir / "NarmaL2.fmu", "second", unzip_dir=second) as fmu:
+        fmu.initialize()
+        fmu.set(command=1.5, measurement=0.0)
+        fmu.step(0.0, 0.01)
+        assert fmu.get("current_command")[0] == 650.0  # far below the command: full current

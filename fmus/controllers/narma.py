@@ -43,6 +43,20 @@ from .._runtime.sampling import SampleClock
 WEIGHTS_FORMAT = "sma-cosim/narma-l2"
 WEIGHTS_VERSION = 1
 WEIGHTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "narma_weights")
+#: The weight folder's place inside a package root (`fmus`, or `_smacosim_NarmaL2` in an FMU)
+WEIGHTS_SUBDIR = (__name__.split(".")[0], "controllers", "narma_weights")
+
+
+def weights_dir_in(resources: str) -> str:
+    """The weight folder of an FMU whose resources are unpacked at `resources`.
+
+    Python caches the FMU's modules by name, so a second instance of the FMU unpacked
+    elsewhere (and the first folder removed) runs this module from the first folder: the
+    files must be looked up in the instance's own resources, not next to `__file__`.
+    """
+    return os.path.join(resources, *WEIGHTS_SUBDIR)
+
+
 FEEDBACKS = ("strain", "resistance", "power")
 DELAY = 2  # d of the companion form (spec 5)
 
@@ -143,13 +157,13 @@ class NarmaWeights:
             raise ValueError(f"g_typical = {self.g_typical!r} must be > 0")
 
 
-def resolve(name: str) -> str:
-    return name if os.path.isabs(name) else os.path.join(WEIGHTS_DIR, name)
+def resolve(name: str, folder: str = WEIGHTS_DIR) -> str:
+    return name if os.path.isabs(name) else os.path.join(folder, name)
 
 
-def load_weights(name: str, feedback: str | None = None) -> NarmaWeights:
+def load_weights(name: str, feedback: str | None = None, folder: str = WEIGHTS_DIR) -> NarmaWeights:
     """Read and check a weight file; ParameterError naming the file and the problem."""
-    path = resolve(name)
+    path = resolve(name, folder)
     try:
         with open(path, encoding="utf-8") as handle:
             data = json.load(handle)
@@ -174,7 +188,9 @@ def load_weights(name: str, feedback: str | None = None) -> NarmaWeights:
 class NarmaL2(Model):
     state_fields = ("elapsed", "samples", "y_line", "u_line", "output", "f_value", "g_value")
 
-    def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
+    def __init__(
+        self, params: Mapping[str, Any] | None = None, log=None, weights_dir: str = WEIGHTS_DIR
+    ) -> None:
         p = {**DEFAULTS, **(params or {})}
         unknown = set(p) - set(DEFAULTS)
         if unknown:
@@ -187,10 +203,10 @@ class NarmaL2(Model):
             raise ParameterError(
                 f"output_min = {p['output_min']} mA must be below output_max = {p['output_max']} mA"
             )
-        self.weights = load_weights(p["weights"], p["feedback"])
+        self.weights = load_weights(p["weights"], p["feedback"], weights_dir)
         if abs(self.weights.sample_time - p["sample_time"]) > 1e-12:
             raise ParameterError(
-                f"weight file {resolve(p['weights'])}: trained at a sample time of "
+                f"weight file {resolve(p['weights'], weights_dir)}: trained at a sample time of "
                 f"{self.weights.sample_time:g} s, but sample_time = {p['sample_time']:g} s"
             )
         self._clock = SampleClock(p["sample_time"])

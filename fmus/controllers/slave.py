@@ -1,5 +1,7 @@
 """The FMI faces of the controllers, command sources and command maps."""
 
+from functools import partial
+
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .._runtime import POSITIVE, ModelSlave, Variable, parameter
@@ -199,6 +201,11 @@ class NarmaL2Slave(ModelSlave):
     model_class = NarmaL2
     variables = NARMA_VARIABLES
     default_experiment = _EXPERIMENT
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if self.resources:  # weight files from this instance's own resources
+            self.model_class = partial(NarmaL2, weights_dir=narma.weights_dir_in(self.resources))
 
 
 FMU_CLASSES = {
