@@ -16,6 +16,7 @@ same permanent dispatcher and is told apart by its `componentEnvironment`, and
 
 import contextlib
 import itertools
+import shutil
 from ctypes import byref, c_void_p
 from pathlib import Path
 
@@ -82,6 +83,7 @@ class SlaveInstance:
     ) -> None:
         self.fmu = Path(fmu)
         self.description = read_model_description(str(fmu))
+        self._owns_unzip_dir = unzip_dir is None  # then close() removes the extraction
         self.unzip_dir = unzip_dir or extract(str(fmu))
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log = FmuLog(echo=echo)
@@ -171,6 +173,11 @@ class SlaveInstance:
             self.slave.terminate()
         self.slave.freeInstance()
         _LOGS.pop(self._environment, None)
+        if self._owns_unzip_dir:
+            # The loaded binary stays mapped, and FMU code reads its files through the
+            # instance's resources path only, so the copy can go (each run used to leave
+            # one folder per instance in the temporary directory: gigabytes over a sweep).
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
     def __enter__(self) -> "SlaveInstance":
         return self
