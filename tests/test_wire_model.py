@@ -70,10 +70,12 @@ def test_inside_the_loop_strain_creeps_with_current_at_the_minor_slope():
     wire, held, _ = _reverse_mid_transformation({})
     down = np.linspace(450.0, 430.0, 2001)  # 20 mA back into the loop, quasi-static
     out = run(wire, down, 1.0)
-    x = wire.x
-    creep = DEFAULTS["minor_slope"] * 4 * x * (1 - x) * DEFAULTS["strain_max"]  # % per mA
+    # dx/dI = minor_slope * 4 x (1 - x): the logit of x falls by 4 * minor_slope per mA
+    x = out["austenite_fraction"]
+    logit = np.log(x / (1 - x))
     # from 2 mA in (the lagged temperature has turned by then) to 20 mA in
-    assert out["strain"][200] - out["strain"][-1] == pytest.approx(creep * 18.0, rel=0.02)
+    expected = 4 * DEFAULTS["minor_slope"] * (down[200] - down[-1])
+    assert logit[200] - logit[-1] == pytest.approx(expected, rel=1e-3)
     steps = np.abs(np.diff(np.concatenate([[held], out["strain"]])))
     assert steps.max() < 0.01  # no jump at the reversal (switching branches would jump ~1 %)
 
