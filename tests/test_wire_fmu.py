@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from fmpy import extract
 
 from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, LOAD_CASES_KG
 from harness import characterisation as ch
@@ -128,15 +129,14 @@ def test_parameters_are_fixed_after_initialisation(wire_fmu):
         assert any("fixed after initialisation" in t for _, _, t in fmu.log.messages)
 
 
-def test_failing_and_good_instances_alternate_safely_in_one_process(wire_fmu):
+def test_failing_and_good_instances_alternate_safely_in_one_process(wire_fmu, tmp_path):
     # pythonfmu 0.7.0's exception path corrupts the host; the runtime never raises into it.
     # Each instance here loads and unloads the binary, some fail initialisation.
     import gc
 
-    unzip = None
+    unzip = extract(str(wire_fmu), unzipdir=str(tmp_path / "fmu"))  # one copy, ours to keep
     for k, kind in enumerate("bbgbggbbbg"):
         fmu = SlaveInstance(wire_fmu, f"{kind}{k}", unzip_dir=unzip)
-        unzip = fmu.unzip_dir
         if kind == "b":
             with pytest.raises(FmuCallError):
                 fmu.initialize(length=-1.0)
@@ -215,14 +215,13 @@ def test_reset_returns_to_the_initial_state(wire_fmu):
         assert fmu.get("strain", "resistance") == fresh
 
 
-def test_many_instantiations_in_one_process_do_not_crash(wire_fmu):
+def test_many_instantiations_in_one_process_do_not_crash(wire_fmu, tmp_path):
     # pythonfmu 0.7.0 releases a reference it never took on every fmi2Instantiate; the
     # generated entry module balances it (see harness/build.py). Without that, the host
     # process segfaults at the third instance.
-    unzip = None
+    unzip = extract(str(wire_fmu), unzipdir=str(tmp_path / "fmu"))  # one copy, ours to keep
     for k in range(60):
         fmu = SlaveInstance(wire_fmu, f"i{k}", unzip_dir=unzip)
-        unzip = fmu.unzip_dir
         fmu.initialize()
         fmu.close()
 
@@ -241,3 +240,14 @@ def test_communication_step_does_not_change_the_result_through_the_fmu(wire_fmu)
                 b.append(_drive(fine, [level] * 10, t0=t, dt=0.001)[-1])
                 t += 0.01
     assert np.max(np.abs(np.array(a) - np.array(b))) < 1e-9
+
+
+def test_an_instance_removes_the_extraction_it_made(wire_fmu):
+    import os
+
+    fmu = SlaveInstance(wire_fmu, "tidy")
+    folder = fmu.unzip_dir
+    fmu.initialize()
+    assert os.path.isdir(folder)
+    fmu.close()
+    assert not os.path.exists(folder)
