@@ -2,8 +2,12 @@
 
 Every sampled FMU (DAQ, controllers) counts its samples with this, so the samples are the
 same whatever communication step the host uses: a step [t, t + dt) takes the samples due in
-it, with the inputs held at their values for the step.
+it, with the inputs held at their values for the step. The owner keeps the clock's state,
+`samples` (taken so far) and `elapsed` (s), among its FMU state fields.
 """
+
+from collections.abc import Callable
+from typing import Any
 
 
 class SampleClock:
@@ -18,3 +22,13 @@ class SampleClock:
         while (samples + count) * self.period < end:
             count += 1
         return count
+
+    def advance(self, owner: Any, dt: float, take: Callable[[], object]) -> None:
+        """Take the samples due in the owner's step [elapsed, elapsed + dt), then move its
+        clock on: `take()` once per sample, `owner.samples` and `owner.elapsed` updated."""
+        if dt <= 0.0:
+            return
+        for _ in range(self.due(owner.samples, owner.elapsed, dt)):
+            take()
+            owner.samples += 1
+        owner.elapsed += dt

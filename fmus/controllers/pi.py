@@ -101,11 +101,9 @@ class PIController(Model):
         return self.output
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
-        if dt > 0.0:
-            for _ in range(self._clock.due(self.samples, self.elapsed, dt)):
-                self.control(inputs["command"], inputs["measurement"])
-                self.samples += 1
-            self.elapsed += dt
+        self._clock.advance(
+            self, dt, lambda: self.control(inputs["command"], inputs["measurement"])
+        )
         return {"current_command": self.output, "integrator": self.integrator}
 
 

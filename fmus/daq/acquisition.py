@@ -170,10 +170,7 @@ class Acquisition(Model):
         if dt > 0.0:
             noise = GaussianNoise(0)
             noise.state, noise.spare = self.rng_state, self.rng_spare
-            for _ in range(self._clock.due(self.samples, self.elapsed, dt)):
-                self._sample(inputs, noise)
-                self.samples += 1
-            self.elapsed += dt
+            self._clock.advance(self, dt, lambda: self._sample(inputs, noise))
             self.rng_state, self.rng_spare = noise.state, noise.spare
         return self.outputs()
 
