@@ -120,10 +120,27 @@ class Loop:
     build: "callable"
 
 
+def _thesis_loop(name: str, feedback: str, controller: Component, summary: str) -> System:
+    """Command (the thesis profile of `feedback`) -> controller -> bench -> controller."""
+    profile, stop = THESIS_PROFILES[feedback]
+    command = component(
+        "CommandSource",
+        "command",
+        {"profile": profile},
+        f"Thesis {feedback} command profile",
+        {"command": FEEDBACK_UNITS[feedback]},
+    )
+    connections = [
+        Connection("command", "command", "controller", "command"),
+        Connection("daq", feedback, "controller", "measurement"),
+        *_bench_connections("controller", "current_command"),
+    ]
+    return System(name, summary, [command, controller, *_bench()], connections, stop)
+
+
 def closed_loop(
     name: str, feedback: str, kp: float, ki: float, feedforward: bool, summary: str
 ) -> System:
-    profile, stop = THESIS_PROFILES[feedback]
     unit = FEEDBACK_UNITS[feedback]
     params = {"Kp": kp, "Ki": ki}
     if feedback == "resistance":
@@ -131,53 +148,20 @@ def closed_loop(
     if feedforward:
         params |= _feedforward(feedback)
     fmu = "PIFeedForward" if feedforward else "PI"
-    components = [
-        component(
-            "CommandSource",
-            "command",
-            {"profile": profile},
-            f"Thesis {feedback} command profile",
-            {"command": unit},
-        ),
-        component(fmu, "controller", params, summary, {"command": unit, "measurement": unit}),
-        *_bench(),
-    ]
-    connections = [
-        Connection("command", "command", "controller", "command"),
-        Connection("daq", feedback, "controller", "measurement"),
-        *_bench_connections("controller", "current_command"),
-    ]
-    return System(name, summary, components, connections, stop)
+    units = {"command": unit, "measurement": unit}
+    return _thesis_loop(
+        name, feedback, component(fmu, "controller", params, summary, units), summary
+    )
 
 
 def narma_loop(name: str, feedback: str, summary: str) -> System:
     """The thesis profile closed through the NARMA-L2 controller trained at 140 MPa."""
-    profile, stop = THESIS_PROFILES[feedback]
     unit = FEEDBACK_UNITS[feedback]
     params = {"weights": narma_weights_name(feedback), "feedback": feedback}
-    components = [
-        component(
-            "CommandSource",
-            "command",
-            {"profile": profile},
-            f"Thesis {feedback} command profile",
-            {"command": unit},
-        ),
-        component(
-            "NarmaL2",
-            "controller",
-            params,
-            summary,
-            {"command": unit, "measurement": unit, "f_prediction": unit},
-        ),
-        *_bench(),
-    ]
-    connections = [
-        Connection("command", "command", "controller", "command"),
-        Connection("daq", feedback, "controller", "measurement"),
-        *_bench_connections("controller", "current_command"),
-    ]
-    return System(name, summary, components, connections, stop)
+    units = {"command": unit, "measurement": unit, "f_prediction": unit}
+    return _thesis_loop(
+        name, feedback, component("NarmaL2", "controller", params, summary, units), summary
+    )
 
 
 def indirect_loop(
