@@ -2,17 +2,13 @@
 as the catalogue's open loop with a constant command, to show and test what the DAQ does to
 the feedback signals."""
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
-from .catalogue import fmus_of, open_loop
-from .master import run
-from .ssd import to_xml
+from .catalogue import open_loop, run_system
 
 #: Full-cycle spans of the feedback variables (spec 2.1/2.4), to compare noise across them.
 SPAN_RESISTANCE = 4.27  # Ohm/m
@@ -50,13 +46,7 @@ def run_bench(
     sets = [f"load.wire_length={length}", f"daq.wire_length={length}"]
     for component, values in (("wire", wire), ("daq", daq or {}), ("load", load or {})):
         sets += [f"{component}.{k}={v}" for k, v in values.items()]
-    with tempfile.TemporaryDirectory(prefix="sma_cosim_bench_") as tmp:
-        folder = Path(tmp)
-        (folder / "resources").mkdir()
-        for fmu in fmus_of(system):
-            shutil.copy(Path(fmu_dir) / f"{fmu}.fmu", folder / "resources" / f"{fmu}.fmu")
-        (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
-        table = run(folder, sets=sets)
+    table = run_system(system, fmu_dir, sets=sets)
     result = {"time": table["time"].to_numpy()}
     result |= {f"true_{name}": table[column].to_numpy() for name, column in TRUE.items()}
     result |= {f"measured_{name}": table[f"daq.{name}"].to_numpy() for name in RECORDED}

@@ -9,6 +9,8 @@ designed at 140 MPa (spec 5); load variants are the parameter sets ssp/parameter
 applied to any loop with `--ssv`.
 """
 
+import shutil
+import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -398,6 +400,20 @@ def pack(ssd_path: Path, fmu_dir: Path, out_dir: Path) -> Path:
         for path in sorted(PARAMETERS.glob("*.ssv")):
             zf.write(path, f"resources/{path.name}")
     return target
+
+
+def run_system(system: System, fmu_dir: Path, **options):
+    """Run a system built in memory (not in the catalogue) with the FMUs of `fmu_dir`: an
+    unpacked SSP in a temporary folder, removed afterwards; `options` go to master.run."""
+    from .master import run
+
+    with tempfile.TemporaryDirectory(prefix=f"sma_cosim_{system.name}_") as tmp:
+        folder = Path(tmp)
+        (folder / "resources").mkdir()
+        for fmu in fmus_of(system):
+            shutil.copy(Path(fmu_dir) / f"{fmu}.fmu", folder / "resources" / f"{fmu}.fmu")
+        (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
+        return run(folder, **options)
 
 
 def pack_all(fmu_dir: Path, out_dir: Path) -> list[Path]:

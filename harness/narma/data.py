@@ -25,8 +25,6 @@ examples whose delay window crosses a block edge are dropped, so no held-out sam
 into training.
 """
 
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,9 +32,7 @@ import numpy as np
 
 from fmus.controllers.narma import DELAY
 
-from ..catalogue import fmus_of, open_loop
-from ..master import run
-from ..ssd import to_xml
+from ..catalogue import open_loop, run_system
 
 SAMPLE_TIME = 0.01  # s, the controller's clock
 MIN_CURRENT = 100.0  # mA, the thesis's NARMA-L2 minimum
@@ -88,14 +84,7 @@ def aprbs_profile(seed: int, duration: float) -> str:
 def _run_open_loop(fmu_dir: Path, source: dict, stop: float, seed: int, summary: str):
     system = open_loop("narma_data", source, stop, SAMPLE_TIME, summary)
     record = ["command.command", *FEEDBACK_COLUMNS.values()]
-    with tempfile.TemporaryDirectory(prefix="sma_cosim_narma_") as tmp:
-        folder = Path(tmp)
-        (folder / "resources").mkdir()
-        for fmu in fmus_of(system):
-            shutil.copy(Path(fmu_dir) / f"{fmu}.fmu", folder / "resources" / f"{fmu}.fmu")
-        (folder / "SystemStructure.ssd").write_bytes(to_xml(system))
-        table = run(folder, sets=[f"daq.seed={seed}"], record=record)
-    return table
+    return run_system(system, fmu_dir, sets=[f"daq.seed={seed}"], record=record)
 
 
 def _record(table, name: str, stride: int, description: str) -> Record:
