@@ -17,6 +17,10 @@ the bench around it sized for two wires:
   single open wire (wound in two layers on polyamide pulleys, part of the surface touches a
   groove or the other layer). `rate_cool` is scaled by the exposed fraction of the surface,
   taken as two thirds: 1.8 -> 1.2 %/s. Heating is Joule heating and stays at 4 %/s.
+- **Mechanism**: the `PulleyMechanism` FMU sits between the wire and the DAQ's LVDT input:
+  the end-effector moves by the wires' contraction less the bending losses over the pulleys
+  (`stroke_loss`, calibrated on the thesis's 2.8 % against the straight wire's 2.95 %; see
+  fmus/sma_wire/mechanism.py). The wire FMU stays the single-wire bench's material.
 - **LVDT**: the single-wire bench's 1 V/mm gives 10 V at 10 mm, which the actuator's stroke
   exceeds; the actuator's LVDT is scaled so that the full recoverable stroke uses half of
   the +-10 V range.
@@ -30,11 +34,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fmus.daq.acquisition import DEFAULTS as DAQ
+from fmus.sma_wire.mechanism import ACTUATOR_MAX_STRAIN
+from fmus.sma_wire.mechanism import DEFAULTS as MECHANISM
 from fmus.sma_wire.model import DEFAULTS as WIRE
 from fmus.sma_wire.model import G
 
 from . import ssv
-from .ssd import Component, System
+from .ssd import Component, Connection, System
 
 #: Thesis numbers of the built actuator (spec 8): one source for the loops, the design aid,
 #: the report and the tests.
@@ -43,7 +49,7 @@ THESIS_LENGTH_MM = 430.0  # net, of the 450 mm wires
 THESIS_LOAD_KG = 1.0
 THESIS_CURRENT_LIMIT_MA = 750.0
 THESIS_MAX_DISPLACEMENT_MM = 12.1  # measured with the 1 kg load at the 750 mA limit
-THESIS_MAX_STRAIN_PCT = 2.8
+THESIS_MAX_STRAIN_PCT = ACTUATOR_MAX_STRAIN
 THESIS_POWER_TO_WEIGHT_W_PER_G = 0.6
 
 #: Exposed fraction of the wound wires' surface (design choice, see the module docstring).
@@ -62,10 +68,20 @@ class ActuatorDesign:
     diameter_mm: float = WIRE["diameter"]
     current_limit_mA: float = THESIS_CURRENT_LIMIT_MA
     rate_cool: float = WIRE["rate_cool"] * COOLING_EXPOSURE
+    stroke_loss: float = MECHANISM["stroke_loss"]
 
     @property
     def full_stroke_mm(self) -> float:
-        return WIRE["strain_max"] * self.length_mm / 100.0
+        """The end-effector's stroke when the wires recover their full strain."""
+        return (1.0 - self.stroke_loss) * WIRE["strain_max"] * self.length_mm / 100.0
+
+    @property
+    def strain_scale(self) -> float:
+        """The end-effector's strain (what the LVDT feeds back) per unit of wire strain."""
+        return 1.0 - self.stroke_loss
+
+    def mechanism_parameters(self) -> dict[str, float]:
+        return {"stroke_loss": self.stroke_loss}
 
     def wire_parameters(self) -> dict[str, float | int]:
         return {
@@ -168,13 +184,40 @@ def on_actuator(
     components = [
         _rebuilt(c, *changes[c.name]) if c.name in changes else c for c in system.components
     ]
+    components, connections = _with_mechanism(components, system.connections, design)
     return replace(
         system,
         name=name,
         description=summary or system.description,
         components=components,
+        connections=connections,
         stop_time=stop if stop is not None else system.stop_time,
     )
+
+
+def _with_mechanism(
+    components: list[Component], connections: list[Connection], design: ActuatorDesign
+) -> tuple[list[Component], list[Connection]]:
+    """The pulley path put between the wire's contraction and the LVDT, right after the
+    wire (so Gauss-Seidel steps it before the DAQ samples it)."""
+    from .catalogue import component
+
+    lvdt = Connection("wire", "displacement", "daq", "wire_displacement")
+    if lvdt not in connections:
+        raise ValueError("the loop has no wire.displacement -> daq.wire_displacement link")
+    mechanism = component(
+        "PulleyMechanism",
+        "mechanism",
+        design.mechanism_parameters(),
+        f"Pulley path to the end-effector, {100 * design.stroke_loss:.1f} % bending losses",
+    )
+    at = next(i for i, c in enumerate(components) if c.name == "wire") + 1
+    rewired = [c for c in connections if c != lvdt] + [
+        Connection("wire", "displacement", "mechanism", "wire_displacement"),
+        Connection("wire", "strain", "mechanism", "wire_strain"),
+        Connection("mechanism", "displacement", "daq", "wire_displacement"),
+    ]
+    return [*components[:at], mechanism, *components[at:]], rewired
 
 
 def feedforward_parameters(feedback: str, parameters_dir: Path) -> dict:

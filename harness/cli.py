@@ -229,12 +229,15 @@ def cmd_fit_inverse(args: argparse.Namespace) -> int:
         from .actuator import THESIS_ACTUATOR
 
         parameters, label = THESIS_ACTUATOR.wire_parameters(), "actuator"
+        scale = THESIS_ACTUATOR.strain_scale
     else:
         parameters = (
             BIAS_SPRING if args.load == "spring" else {"mass": LOAD_CASES_KG[int(args.load)]}
         )
         label = "spring" if args.load == "spring" else f"{args.load}MPa"
-    for path in write_parameter_sets(_wire_fmu(args.fmu), Path(args.out), label, parameters):
+        scale = 1.0
+    fmu = _wire_fmu(args.fmu)
+    for path in write_parameter_sets(fmu, Path(args.out), label, parameters, scale):
         print(f"wrote {path}")
     return 0
 

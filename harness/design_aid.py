@@ -69,6 +69,12 @@ class Design:
     power_to_weight_W_per_g: float
 
     @property
+    def expected_stroke_mm(self) -> float:
+        """The end-effector's stroke through a pulley path like the thesis's (the SSP's
+        mechanism): the length's allowance is a design margin, this is what it buys."""
+        return self.actuator.full_stroke_mm
+
+    @property
     def actuator(self) -> ActuatorDesign:
         return ActuatorDesign(
             length_mm=self.length_mm,
@@ -152,6 +158,8 @@ def describe(d: Design) -> str:
         f"wire length           {d.stroke_mm:g} mm / {WIRE['strain_max']:g} % = "
         f"{d.base_length_mm:.0f} mm, + {100 * d.bend_loss:.0f} % bending losses = "
         f"{d.length_mm:.0f} mm each",
+        f"expected stroke       {d.expected_stroke_mm:.1f} mm at full recovery, through "
+        f"the thesis's pulley path ({100 * d.actuator.stroke_loss:.1f} % lost)",
         f"wires in parallel     {d.wires} (load / ({d.working_stress_MPa:g} MPa x "
         f"{cross_section_mm2(d.diameter_mm):.4f} mm^2) = "
         f"{d.load_N / (d.working_stress_MPa * cross_section_mm2(d.diameter_mm)):.2f})",
@@ -166,6 +174,13 @@ def describe(d: Design) -> str:
         f"power-to-weight       {d.power_to_weight_W_per_g:.2f} W/g "
         f"({d.load_N:g} N x {d.stroke_mm:g} mm in {ACTIVATION_TIME_S:g} s)",
     ]
+    if d.expected_stroke_mm < d.stroke_mm:
+        needed = 1.0 / (1.0 - d.actuator.stroke_loss) - 1.0
+        lines.append(
+            f"warning               {d.expected_stroke_mm:.1f} mm is short of the "
+            f"{d.stroke_mm:g} mm stroke: a bend loss of at least {100 * needed:.1f} % covers "
+            "the thesis's pulley path"
+        )
     if d.supply_voltage_V > LOAD["supply_voltage"]:
         lines.append(
             f"warning               the {LOAD['supply_voltage']:g} V supply cannot push "

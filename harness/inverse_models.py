@@ -88,9 +88,17 @@ def fit_strain_map_branches(result: np.ndarray, variable: str) -> dict[str, floa
     return values | {"input_min": 0.0, "input_max": float(result["strain"].max())}
 
 
-def write_parameter_sets(fmu: Path, out: Path, load: str, parameters: dict) -> list[Path]:
-    """Characterise the plant, fit, and write the five parameter sets; return their paths."""
+def write_parameter_sets(
+    fmu: Path, out: Path, load: str, parameters: dict, strain_scale: float = 1.0
+) -> list[Path]:
+    """Characterise the plant, fit, and write the five parameter sets; return their paths.
+
+    `strain_scale` turns the wire's strain into the strain the loop feeds back: on the
+    actuator the LVDT sees the end-effector, which the pulley path's losses shorten."""
     result = ch.run_ramp(fmu, parameters)
+    if strain_scale != 1.0:
+        result = result.copy()
+        result["strain"] *= strain_scale
     written = []
     for variable in ("strain", "resistance"):
         fit = fit_branch_inverse(result, variable)

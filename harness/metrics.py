@@ -1,14 +1,15 @@
 """Per-step performance of a loop (spec 6): steady-state error, overshoot, 95 % rise time and
 2 % settling time, each relative to the step (the change of the command).
 
-The response judged is the wire's own output (`wire.strain`, `wire.resistance`,
-`wire.power`), which a simulation knows and the thesis could only estimate: it tells what
-the controller did to the plant, not what the sensor noise did to the reading. The
-feedback the controller saw (the DAQ's, low-passed at 5 Hz) is compared with it in the
-`noise` column: the standard deviation of measured minus true over the steady-state window,
-in % of the step. (With the 2 % band of a 1 Ohm/m resistance step at 0.02 Ohm/m and the
-DAQ's resistance reading scattering by about as much, settling judged on the reading would
-measure the noise.) Loops whose recording lacks the wire's output are judged on the feedback.
+The response judged is the plant's own output (`wire.strain`, `wire.resistance`,
+`wire.power`; on the actuator the end-effector's `mechanism.strain`), which a simulation
+knows and the thesis could only estimate: it tells what the controller did to the plant,
+not what the sensor noise did to the reading. The feedback the controller saw (the DAQ's,
+low-passed at 5 Hz) is compared with it in the `noise` column: the standard deviation of
+measured minus true over the steady-state window, in % of the step. (With the 2 % band
+of a 1 Ohm/m resistance step at 0.02 Ohm/m and the DAQ's resistance reading scattering by
+about as much, settling judged on the reading would measure the noise.) Loops whose
+recording lacks the plant's output are judged on the feedback.
 
 Overshoot and rise time are read from the response as it is, so brief spikes count; the
 rise time is interpolated between samples. The
@@ -44,9 +45,13 @@ class StepMetrics:
 
 
 def true_output(result: pd.DataFrame, measured: str) -> str:
-    """The wire's own output behind a DAQ reading (`daq.power` -> `wire.power`), if recorded."""
-    name = "wire." + measured.split(".", 1)[1]
-    return name if name in result.columns else measured
+    """The plant's own output behind a DAQ reading (`daq.power` -> `wire.power`), if
+    recorded; the end-effector's (`mechanism.strain`) where a mechanism moves the LVDT."""
+    quantity = measured.split(".", 1)[1]
+    for name in (f"mechanism.{quantity}", f"wire.{quantity}"):
+        if name in result.columns:
+            return name
+    return measured
 
 
 def pairs(result: pd.DataFrame) -> list[tuple[str, str, str]]:
@@ -66,7 +71,7 @@ def pairs(result: pd.DataFrame) -> list[tuple[str, str, str]]:
     return found
 
 
-def _measured_column(response: str) -> str:
+def measured_column(response: str) -> str:
     return "daq." + response.split(".", 1)[1]
 
 
@@ -135,7 +140,7 @@ def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
 def loop_metrics(result: pd.DataFrame, **options) -> list[StepMetrics]:
     rows = []
     for command, response, label in pairs(result):
-        reading = _measured_column(response)
+        reading = measured_column(response)
         measured = result[reading] if reading != response and reading in result else None
         rows += step_metrics(
             result["time"], result[command], result[response], label, measured=measured, **options

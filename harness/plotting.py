@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .metrics import pairs
+from .metrics import measured_column, pairs
 
 UNITS = {"strain": "%", "resistance": "Ohm/m", "power": "W/m", "current": "mA"}
 
@@ -33,7 +33,9 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
     t = result["time"]
     for ax, (command, response, label) in zip(axes[:, 0], loops, strict=False):
         unit = _unit(response)
-        ax.plot(t, result[response], color="tab:blue", lw=1, label=f"measured {response}")
+        reading = measured_column(response)
+        shown = reading if reading in result.columns else response
+        ax.plot(t, result[shown], color="tab:blue", lw=1, label=f"measured {shown}")
         ax.plot(
             t,
             result[command],
@@ -43,14 +45,9 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
             drawstyle="steps-post",
             label=f"command {command}",
         )
-        if label.startswith("strain") and "wire.strain" in result.columns:
+        if shown != response:  # the plant's own output, which the metrics judge
             ax.plot(
-                t,
-                result["wire.strain"],
-                color="tab:green",
-                lw=0.8,
-                alpha=0.8,
-                label="true wire.strain",
+                t, result[response], color="tab:green", lw=0.8, alpha=0.8, label=f"true {response}"
             )
         ax.set_ylabel(f"{label.split(' ')[0]} ({unit})")
         ax.grid(alpha=0.3)

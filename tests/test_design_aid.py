@@ -15,6 +15,7 @@ from harness.cli import main
 from harness.design_aid import (
     WORKING_STRESS_MPA,
     DesignError,
+    describe,
     design,
     write_ssp,
 )
@@ -49,6 +50,13 @@ def test_any_design_carries_its_load_at_the_working_stress_and_makes_its_stroke(
     assert d.length_mm * WIRE["strain_max"] / 100.0 == pytest.approx(stroke * (1 + bend))
     assert d.currents_mA["As"] < d.currents_mA["Af"] <= d.current_limit_mA
     assert math.isfinite(d.supply_voltage_V) and d.holding_power_W > 0.0
+
+
+def test_design_warns_when_the_pulley_path_eats_into_the_stroke():
+    short, enough = design(10, 10, bend_loss=0.0), design(10, 10)
+    assert short.expected_stroke_mm < 10.0 < enough.expected_stroke_mm
+    assert "short of the 10 mm stroke" in describe(short)
+    assert "short of" not in describe(enough)
 
 
 def test_more_bending_loss_means_longer_wires():

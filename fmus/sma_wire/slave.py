@@ -3,6 +3,8 @@
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .._runtime import NON_NEGATIVE, POSITIVE, ModelSlave, Variable, parameter
+from .mechanism import DEFAULTS as MECHANISM_DEFAULTS
+from .mechanism import PulleyMechanism
 from .model import DEFAULTS, SmaWire
 
 
@@ -100,4 +102,39 @@ class SmaWireSlave(ModelSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
 
-FMU_CLASSES = {"SmaWire": SmaWireSlave}
+MECHANISM_VARIABLES = (
+    Variable(
+        "wire_displacement",
+        "input",
+        "mm",
+        "Contraction of the wires' moving ends (the wire FMU's displacement)",
+        0.0,
+    ),
+    Variable("wire_strain", "input", "%", "Strain of the wires (the wire FMU's strain)", 0.0),
+    parameter(
+        MECHANISM_DEFAULTS,
+        "stroke_loss",
+        "1",
+        "Fraction of the wires' contraction lost on the pulley path (bending, groove friction)",
+        min=0.0,
+        max=1.0,
+        max_open=True,
+    ),
+    Variable("displacement", "output", "mm", "Displacement of the end-effector (the LVDT's)"),
+    Variable("strain", "output", "%", "End-effector displacement per net wire length"),
+)
+
+
+class PulleyMechanismSlave(ModelSlave):
+    """The actuator's pulley path: wire contraction in, end-effector displacement out."""
+
+    description = (
+        "Pulley path of the 2009 METU linear SMA actuator: the wires' contraction less the "
+        "bending losses over the pulleys gives the end-effector's displacement."
+    )
+    model_class = PulleyMechanism
+    variables = MECHANISM_VARIABLES
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+
+FMU_CLASSES = {"SmaWire": SmaWireSlave, "PulleyMechanism": PulleyMechanismSlave}

@@ -73,7 +73,9 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
             [
                 f"actuator max displacement at {THESIS_CURRENT_LIMIT_MA:g} mA",
                 f"{d:.2f} mm ({100 * d / THESIS_ACTUATOR.length_mm:.2f} %), "
-                f"LVDT {actuator.summary['max displacement, LVDT (mm)']:.2f} mm",
+                f"LVDT {actuator.summary['max displacement, LVDT (mm)']:.2f} mm; wires "
+                f"{actuator.summary['max wire contraction (mm)']:.2f} mm less "
+                f"{100 * THESIS_ACTUATOR.stroke_loss:.1f} % bending losses (calibrated)",
                 f"{THESIS_MAX_DISPLACEMENT_MM:g} mm ({THESIS_MAX_STRAIN_PCT:g} %)",
                 "within 0.5 mm" if ok else "NOT within 0.5 mm",
             ]

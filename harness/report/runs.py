@@ -128,7 +128,8 @@ def wire_ramps(fmu_dir: Path, out: Path, quick: bool, progress: Progress | None 
 
 def bench_ramps(ssp_dir: Path, out: Path, quick: bool, progress: Progress | None = None):
     """The catalogue's open-loop ramps through the bench (single wire, actuator), as the
-    DAQ measures them; the actuator's also gives its max displacement (LVDT and true)."""
+    DAQ measures them; the actuator's also gives its max displacement (LVDT, end-effector
+    and wires)."""
     rate = QUICK_RAMP_RATE if quick else ch.RAMP_RATE_MA_PER_S
     results = []
     for loop, label, peak in (
@@ -148,7 +149,11 @@ def bench_ramps(ssp_dir: Path, out: Path, quick: bool, progress: Progress | None
         ch.plot(table, png, f"{loop}: ramp 0-{peak:g}-0 mA at {rate:g} mA/s, DAQ-measured")
         summary = ch.summary(table)
         summary["max displacement, LVDT (mm)"] = float(frame["daq.displacement"].max())
-        summary["max displacement, true (mm)"] = float(frame["wire.displacement"].max())
+        if "mechanism.displacement" in frame:  # the actuator: end-effector and wires
+            summary["max displacement, true (mm)"] = float(frame["mechanism.displacement"].max())
+            summary["max wire contraction (mm)"] = float(frame["wire.displacement"].max())
+        else:
+            summary["max displacement, true (mm)"] = float(frame["wire.displacement"].max())
         results.append(RampResult(label, png, summary, f"catalogue loop {loop}, {rate:g} mA/s"))
         _say(progress, f"{loop}: {time.perf_counter() - start:.1f} s")
     return results
