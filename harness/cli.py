@@ -80,7 +80,24 @@ def _ssp_path(text: str) -> Path:
     if path.exists() or text not in LOOPS:
         return path
     _ensure_built(ssp=True)
-    return DIST_SSP / f"{text}.ssp"
+    return _repacked_if_stale(text)
+
+
+def _repacked_if_stale(name: str) -> Path:
+    """dist/ssp/<name>.ssp, packed again first if an FMU it carries (`build --only`), its
+    SSD (`write-ssp`) or a parameter set is newer: a run never uses stale FMUs silently."""
+    from .catalogue import PARAMETERS, SSP_SOURCES, fmus_of, pack
+    from .ssd import read as read_ssd
+
+    target = DIST_SSP / f"{name}.ssp"
+    ssd = SSP_SOURCES / f"{name}.ssd"
+    sources = [ssd, *PARAMETERS.glob("*.ssv")]
+    sources += [DIST_FMUS / f"{fmu}.fmu" for fmu in fmus_of(read_ssd(ssd))]
+    newer = [s for s in sources if s.exists() and s.stat().st_mtime > target.stat().st_mtime]
+    if newer:
+        pack(ssd, DIST_FMUS, DIST_SSP)
+        print(f"repacked {target} ({newer[0]} is newer)")
+    return target
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -37,3 +37,23 @@ def test_unknown_parameter_and_non_number_are_usage_errors(wire_fmu, tmp_path, c
     assert "'abc' is not a number" in capsys.readouterr().err
     assert main(["characterise", "--fmu", str(tmp_path / "missing.fmu")]) == 2
     assert "missing.fmu: no such file" in capsys.readouterr().err
+
+
+def test_run_of_a_catalogue_name_repacks_an_ssp_older_than_its_fmus(
+    fmu_dir, ssp_dir, tmp_path, monkeypatch, capsys
+):
+    import os
+    import shutil
+
+    from harness import cli
+
+    monkeypatch.setattr(cli, "DIST_FMUS", fmu_dir)
+    monkeypatch.setattr(cli, "DIST_SSP", tmp_path)
+    target = tmp_path / "strain_pi_ki55.ssp"
+    shutil.copy(ssp_dir / "strain_pi_ki55.ssp", target)
+    os.utime(target, (0, 0))  # packed before everything, as after `build --only PI`
+    assert cli._repacked_if_stale("strain_pi_ki55") == target
+    assert "repacked" in capsys.readouterr().out
+    assert target.stat().st_mtime > 0
+    cli._repacked_if_stale("strain_pi_ki55")
+    assert "repacked" not in capsys.readouterr().out  # fresh now: left alone
