@@ -15,15 +15,15 @@ def _steps(result):
     return rows
 
 
-#: What the strain NARMA-L2 loop is held to: it ends every step within this much of it.
-#: It has no integral action, so the error left is the networks' prediction bias at that
-#: operating point (README: which steps settle inside 2 %).
-STRAIN_ERROR_BOUND = 10.0  # % of the step
+#: Issue 6: every strain step settles, its steady-state error below 2 % of the step. The law
+#: has no integral action: what is left is the networks' prediction bias at the operating
+#: point, and wherever the small-|g| guard acts, the guard's (fmus/controllers/narma.py).
+STRAIN_ERROR_BOUND = 2.0  # % of the step
 
 
-def test_strain_narma_ends_every_step_near_its_command(loop_results):
+def test_strain_narma_settles_every_step_near_its_command(loop_results):
     for step in _steps(loop_results("strain_narma")):
-        assert step.steady_state_error < STRAIN_ERROR_BOUND, step
+        assert step.settled and step.steady_state_error < STRAIN_ERROR_BOUND, step
 
 
 def test_strain_narma_rises_from_rest_far_faster_than_pi(loop_results):

@@ -25,6 +25,15 @@ in normalised units, with `g_sign` the direction the feedback moves when the cur
 rises (+1 for strain and power, -1 for resistance; stored in the weight file). The law then
 asks for a large, finite correction in the direction the plant responds, which the current
 limits bound; it never divides by zero or inverts the direction of control.
+The floor must stay below the gains the model identifies where the loop settles: wherever
+the guard acts, the law no longer solves f + g u = y_ref, and the loop settles where
+f + g_min u = y_ref instead, off by (g_min - g) u. Through the 1 s thermal lag a 0.1 s
+current block barely reaches the 0.2 s-ahead strain: the strain networks' g is about 0.05
+where the strain loop settles at 1.5 and 1 % and 0.01 at 2.5 % (median |g| over the
+training data 0.008). The earlier floor of 0.1 replaced it at every set-point and left
+2.5 and 5.7 % of the step at the end of two strain steps; with 0.01 every step settles
+(at 0 % strain the law sits at its 100 mA floor, where the plant's cooling branch is at
+1e-5 of full strain, so there the guard does not matter).
 
 Weights, normalisation and the training report come from a versioned JSON file
 (`narma_weights/`, written by `sma-cosim train-narma`); `weights` names it, relative to that
@@ -71,7 +80,7 @@ DEFAULTS: dict[str, Any] = {
     "sample_time": 0.01,  # s
     "output_min": 100.0,  # mA: the thesis's NARMA-L2 minimum current
     "output_max": 650.0,  # mA
-    "g_min": 0.1,  # floor of |g|, normalised units
+    "g_min": 0.01,  # floor of |g|, normalised units (see the guard above)
 }
 
 
