@@ -5,7 +5,9 @@ scipy's `least_squares(method="lm")` (MINPACK's lmder) with the analytic Jacobia
 `trainlm` (each iteration may evaluate the residuals more than once while it adapts the
 damping; MINPACK's `max_nfev` counts those, so it is not used as the limit): the Jacobian
 callback counts and stops the solver at the start of iteration `epochs + 1`, returning the
-point reached after `epochs` iterations. MINPACK may stop earlier on its tolerances
+point reached after `epochs` iterations. Its tolerances (x, f and gradient) are set near
+machine precision so the issue's epoch counts are what runs (the power network's gradient
+test at its default 1e-8 ended it after 2688 of 3000); it may still stop earlier on them
 (reported). Inputs and target are mapped to [-1, 1] by their training minimum and maximum
 (MATLAB's `mapminmax`); the initial weights come from the seed, so the same seed and data
 give the same weights.
@@ -113,7 +115,14 @@ def train(train_ex: Examples, epochs: int, seed: int, hidden: int = HIDDEN) -> T
     start = time.perf_counter()
     try:
         result = least_squares(
-            fun, theta0, jac=jac, method="lm", max_nfev=100 * epochs, xtol=1e-15, ftol=1e-15
+            fun,
+            theta0,
+            jac=jac,
+            method="lm",
+            max_nfev=100 * epochs,
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
         )
         theta, stop = result.x, f"MINPACK stopped: {result.message}"
     except _EpochsDone as done:
