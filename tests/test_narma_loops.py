@@ -26,6 +26,16 @@ def test_strain_narma_settles_every_step_near_its_command(loop_results):
         assert step.settled and step.steady_state_error < STRAIN_ERROR_BOUND, step
 
 
+def test_strain_narma_holds_each_set_point_without_chattering(loop_results):
+    """The small-|g| guard's floor keeps the law from amplifying the feedback's noise by 1/g
+    where g is small (at 2.5 %): below it, the command swings by ~150 mA rms in a hold."""
+    result = loop_results("strain_narma")
+    command, time = result["controller.current_command"], result["time"]
+    for start in (20.0, 70.0, 120.0, 170.0):  # the last 30 s of each 50 s hold
+        hold = command[(time >= start) & (time < start + 30.0)]
+        assert hold.std() < 5.0, (start, hold.std())
+
+
 def test_strain_narma_rises_from_rest_far_faster_than_pi(loop_results):
     narma, pi = _steps(loop_results("strain_narma")), _steps(loop_results("strain_pi_ki55"))
     assert [s.command for s in narma] == [s.command for s in pi] == [1.5, 2.5, 1.0, 0.0]

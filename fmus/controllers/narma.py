@@ -25,15 +25,22 @@ in normalised units, with `g_sign` the direction the feedback moves when the cur
 rises (+1 for strain and power, -1 for resistance; stored in the weight file). The law then
 asks for a large, finite correction in the direction the plant responds, which the current
 limits bound; it never divides by zero or inverts the direction of control.
-The floor must stay below the gains the model identifies where the loop settles: wherever
-the guard acts, the law no longer solves f + g u = y_ref, and the loop settles where
-f + g_min u = y_ref instead, off by (g_min - g) u. Through the 1 s thermal lag a 0.1 s
-current block barely reaches the 0.2 s-ahead strain: the strain networks' g is about 0.05
-where the strain loop settles at 1.5 and 1 % and 0.01 at 2.5 % (median |g| over the
-training data 0.008). The earlier floor of 0.1 replaced it at every set-point and left
-2.5 and 5.7 % of the step at the end of two strain steps; with 0.01 every step settles
-(at 0 % strain the law sits at its 100 mA floor, where the plant's cooling branch is at
-1e-5 of full strain, so there the guard does not matter).
+The floor trades steady-state error against chattering. Wherever the guard acts, the law
+no longer solves f + g u = y_ref, and the loop settles where f + g_min u = y_ref instead,
+off by (g_min - g) u; wherever it does not, the law amplifies the feedback's noise by 1/g.
+Through the 1 s thermal lag a 0.1 s current block barely reaches the 0.2 s-ahead strain:
+the strain networks' g is about 0.05 where the strain loop settles at 1.5 and 1 % and 0.01
+at 2.5 % (median |g| over the training data 0.008). Measured on the strain loop at 140 MPa
+(largest steady-state error of the four steps, % of the step; largest standard deviation
+of the current command over the last 30 s of a hold, mA):
+
+    g_min   0.1    0.05   0.04   0.03   0.025  0.02   0.015  0.01
+    error   5.74   3.23   2.65   1.94   1.48   1.18   1.10   1.09
+    chatter 0.3    0.5    0.6    0.6    0.8    0.8    156    176
+
+0.1 replaced g at every set-point and left two steps unsettled; at 0.015 and below the law
+chatters across most of its range at 2.5 %, where g is 0.01 (the electronic load filters it
+to +-9 mA). 0.02 is the smallest floor that does not chatter.
 
 Weights, normalisation and the training report come from a versioned JSON file
 (`narma_weights/`, written by `sma-cosim train-narma`); `weights` names it, relative to that
@@ -80,7 +87,7 @@ DEFAULTS: dict[str, Any] = {
     "sample_time": 0.01,  # s
     "output_min": 100.0,  # mA: the thesis's NARMA-L2 minimum current
     "output_max": 650.0,  # mA
-    "g_min": 0.01,  # floor of |g|, normalised units (see the guard above)
+    "g_min": 0.02,  # floor of |g|, normalised units (see the guard above)
 }
 
 
