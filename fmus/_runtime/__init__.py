@@ -5,7 +5,14 @@ Run-time code here uses the Python standard library only: it ships inside every 
 
 from .model import Model, ModelError
 from .slave import ModelSlave
-from .variables import NON_NEGATIVE, POSITIVE, ParameterError, Variable, parameter
+from .variables import (
+    NON_NEGATIVE,
+    POSITIVE,
+    ParameterError,
+    Variable,
+    parameter,
+    with_defaults,
+)
 
 __all__ = [
     "NON_NEGATIVE",
@@ -16,4 +23,5 @@ __all__ = [
     "ParameterError",
     "Variable",
     "parameter",
+    "with_defaults",
 ]

@@ -3,6 +3,7 @@
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from .units import UNITS
 
@@ -12,6 +13,17 @@ TYPES = ("Real", "Integer", "Boolean", "String")
 
 class ParameterError(ValueError):
     """A parameter value (or combination of values) the model cannot run with."""
+
+
+def with_defaults(
+    defaults: Mapping[str, Any], params: Mapping[str, Any] | None, what: str
+) -> dict[str, Any]:
+    """A model's parameters: its defaults overridden by `params`, which may name no other
+    (a misspelt name would otherwise be ignored silently)."""
+    unknown = set(params or {}) - set(defaults)
+    if unknown:
+        raise ParameterError(f"unknown {what} parameter(s): {', '.join(sorted(unknown))}")
+    return {**defaults, **(params or {})}
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 
 #: The thesis's command profiles (spec 6, Figures 66-99) and run lengths.
 THESIS_PROFILES: dict[str, tuple[str, float]] = {
@@ -75,10 +75,7 @@ class CommandSource(Model):
     state_fields = ("elapsed", "index")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown command-source parameter(s): {sorted(unknown)}")
+        p = with_defaults(DEFAULTS, params, "command-source")
         if p["mode"] not in MODES:
             raise ParameterError(f"mode = {p['mode']!r} is not one of {', '.join(MODES)}")
         self._points = parse_profile(p["profile"]) if p["mode"] == "steps" else []

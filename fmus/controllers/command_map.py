@@ -14,7 +14,7 @@ models do: direction memory, so it is FMU state."""
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 from .inverse import horner
 
 #: The thesis's strain -> resistance mid-line (spec 2.1), Ohm/m from strain in %, lowest
@@ -35,10 +35,7 @@ class CommandMap(Model):
     state_fields = ("rising", "previous_input")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown command-map parameter(s): {sorted(unknown)}")
+        p = with_defaults(DEFAULTS, params, "command-map")
         if not p["input_min"] < p["input_max"]:
             raise ParameterError(
                 f"input_min = {p['input_min']} must be below input_max = {p['input_max']}"

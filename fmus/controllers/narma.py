@@ -53,7 +53,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 from .._runtime.sampling import SampleClock
 
 WEIGHTS_FORMAT = "sma-cosim/narma-l2"
@@ -207,10 +207,7 @@ class NarmaL2(Model):
     def __init__(
         self, params: Mapping[str, Any] | None = None, log=None, weights_dir: str = WEIGHTS_DIR
     ) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown NARMA-L2 parameter(s): {sorted(unknown)}")
+        p = with_defaults(DEFAULTS, params, "NARMA-L2")
         if p["feedback"] not in FEEDBACKS:
             raise ParameterError(
                 f"feedback = {p['feedback']!r} is not one of {', '.join(FEEDBACKS)}"

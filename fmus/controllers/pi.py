@@ -20,7 +20,7 @@ chosen by the direction of the last command change.
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 from .._runtime.sampling import SampleClock
 from .inverse import BranchInverse
 
@@ -41,10 +41,7 @@ class PIController(Model):
     state_fields = ("elapsed", "samples", "integrator", "previous_error", "output")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**self.defaults(), **(params or {})}
-        unknown = set(p) - set(self.defaults())
-        if unknown:
-            raise ParameterError(f"unknown controller parameter(s): {sorted(unknown)}")
+        p = with_defaults(self.defaults(), params, "controller")
         if not p["output_min"] < p["output_max"]:
             raise ParameterError(
                 f"output_min = {p['output_min']} mA must be below output_max = {p['output_max']} mA"

@@ -25,7 +25,7 @@ in the steady state of the first sample.
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 from .._runtime.sampling import SampleClock
 from .filters import butter_lowpass, filter_step, settle
 from .noise import GaussianNoise
@@ -69,10 +69,7 @@ class Acquisition(Model):
     )
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown DAQ parameter(s): {sorted(unknown)}")
+        p = with_defaults(DEFAULTS, params, "DAQ")
         if not p["cutoff"] < p["sample_rate"] / 2.0:
             raise ParameterError(
                 f"cutoff = {p['cutoff']} Hz must be below half the sample_rate "

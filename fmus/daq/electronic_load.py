@@ -20,7 +20,7 @@ and resets the lag; its onset and clearing are logged.
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, with_defaults
 from .second_order import SecondOrderLag
 
 DEFAULTS: dict[str, Any] = {
@@ -42,10 +42,7 @@ class ElectronicLoad(Model):
     state_fields = ("current", "rate", "open")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown electronic-load parameter(s): {sorted(unknown)}")
+        p = with_defaults(DEFAULTS, params, "electronic-load")
         self._lsb = 2.0 * p["dac_range"] / 2 ** p["dac_bits"]  # V per code
         self._max_code = 2 ** (p["dac_bits"] - 1) - 1
         self._lag = SecondOrderLag(p["natural_frequency"], p["damping"])

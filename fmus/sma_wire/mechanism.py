@@ -26,7 +26,7 @@ well above anything the 100 Hz bench resolves) and a pulley block's transmission
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 from .model import DEFAULTS as WIRE
 
 #: Max strain the thesis measured on its actuator, 1 kg at the 750 mA limit (spec 8), in %.
@@ -41,10 +41,7 @@ class PulleyMechanism(Model):
     """Wire contraction and strain in, the end-effector's out; no state."""
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown mechanism parameter(s): {', '.join(sorted(unknown))}")
+        p = with_defaults(DEFAULTS, params, "mechanism")
         if not 0.0 <= p["stroke_loss"] < 1.0:
             raise ParameterError(
                 f"stroke_loss = {p['stroke_loss']}: must be in [0, 1) (the fraction of the "

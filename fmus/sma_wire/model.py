@@ -69,7 +69,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError
+from .._runtime import Model, ParameterError, with_defaults
 
 G = 9.80665  # m/s^2, standard gravity: dead weights are given in kg
 _LOGIT_99 = 2.0 * math.log(99.0)  # a sigmoid of slope a is at 1 % / 99 % over 2 ln 99 / a
@@ -132,10 +132,7 @@ class SmaWire(Model):
     state_fields = ("x", "heat")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
-        p = {**DEFAULTS, **(params or {})}
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ParameterError(f"unknown wire parameter(s): {', '.join(sorted(unknown))}")
+        p = with_defaults(DEFAULTS, params, "wire")
         _check_order(p, "I_Mf", "I_Ms", "cooling branch: Mf current must be below Ms")
         _check_order(p, "I_As", "I_Af", "heating branch: As current must be below Af")
         _check_order(p, "T_Mf", "T_Ms", "Mf temperature must be below Ms")
