@@ -73,7 +73,7 @@ class ActuatorDesign:
     @property
     def full_stroke_mm(self) -> float:
         """The end-effector's stroke when the wires recover their full strain."""
-        return (1.0 - self.stroke_loss) * WIRE["strain_max"] * self.length_mm / 100.0
+        return self.strain_scale * WIRE["strain_max"] * self.length_mm / 100.0
 
     @property
     def strain_scale(self) -> float:

@@ -16,7 +16,7 @@ from .. import bode
 from .. import characterisation as ch
 from ..actuator import THESIS_CURRENT_LIMIT_MA, characterisation_stop
 from ..master import run
-from ..metrics import StepMetrics, loop_metrics
+from ..metrics import StepMetrics, loop_metrics, true_output
 from ..plotting import plot_run
 from .plan import ACTUATOR, LoopRun
 
@@ -149,11 +149,10 @@ def bench_ramps(ssp_dir: Path, out: Path, quick: bool, progress: Progress | None
         ch.plot(table, png, f"{loop}: ramp 0-{peak:g}-0 mA at {rate:g} mA/s, DAQ-measured")
         summary = ch.summary(table)
         summary["max displacement, LVDT (mm)"] = float(frame["daq.displacement"].max())
-        if "mechanism.displacement" in frame:  # the actuator: end-effector and wires
-            summary["max displacement, true (mm)"] = float(frame["mechanism.displacement"].max())
+        true = true_output(frame, "daq.displacement")  # the end-effector's on the actuator
+        summary["max displacement, true (mm)"] = float(frame[true].max())
+        if true != "wire.displacement":
             summary["max wire contraction (mm)"] = float(frame["wire.displacement"].max())
-        else:
-            summary["max displacement, true (mm)"] = float(frame["wire.displacement"].max())
         results.append(RampResult(label, png, summary, f"catalogue loop {loop}, {rate:g} mA/s"))
         _say(progress, f"{loop}: {time.perf_counter() - start:.1f} s")
     return results
