@@ -73,15 +73,11 @@ def run_ramp(
             debug_logging=True,
             logger=log,
         )
-    except Exception as exc:  # fmpy raises plain Exceptions for FMI failures
-        detail = log.first_error() or str(exc)
+    except Exception as exc:  # fmpy raises on an FMI status above fmi2Warning
+        detail = log.last_error() or str(exc)
         raise SimulationError(f"{fmu}: {detail}") from exc
     finally:
         rearm_logger_proxy()  # simulate_fmu's logger dies with the call
-    # a failed initialisation is logged, not returned (fmus/_runtime/slave.py): fmpy goes on
-    error = log.first_error()
-    if error is not None:
-        raise SimulationError(f"{fmu}: {error}")
     return result
 
 

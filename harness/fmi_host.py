@@ -96,23 +96,31 @@ class SlaveInstance:
             modelIdentifier=self.description.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
-        self._call(
-            "fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True
-        )
+        try:
+            self._call(
+                "fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True
+            )
+        except FmuCallError:
+            self._forget()
+            raise
+
+    def _forget(self) -> None:
+        """Drop the logger and the extraction this instance made."""
+        _LOGS.pop(self._environment, None)
+        if self._owns_unzip_dir:
+            # The loaded binary stays mapped, and FMU code reads its files through the
+            # instance's resources path only, so the copy can go (each run used to leave
+            # one folder per instance in the temporary directory: gigabytes over a sweep).
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
     def _call(self, name: str, function, *args, **kwargs):
-        """Call an FMI function; a non-OK status, or an error the FMU logged during an OK
-        call (how our FMUs report a failed initialisation, see fmus/_runtime/slave.py),
-        raises FmuCallError with the FMU's own message."""
+        """Call an FMI function through fmpy, which raises on a status above fmi2Warning:
+        that raises FmuCallError with the error the FMU logged during the call."""
         before = len(self.log.messages)
         try:
-            result = function(*args, **kwargs)
+            return function(*args, **kwargs)
         except Exception as exc:
-            raise FmuCallError(name, self.log.first_error(since=before) or str(exc)) from exc
-        error = self.log.first_error(since=before)
-        if error is not None:
-            raise FmuCallError(name, error)
-        return result
+            raise FmuCallError(name, self.log.last_error(since=before) or str(exc)) from exc
 
     def vr(self, name: str) -> int:
         try:
@@ -172,12 +180,7 @@ class SlaveInstance:
         with contextlib.suppress(Exception):
             self.slave.terminate()
         self.slave.freeInstance()
-        _LOGS.pop(self._environment, None)
-        if self._owns_unzip_dir:
-            # The loaded binary stays mapped, and FMU code reads its files through the
-            # instance's resources path only, so the copy can go (each run used to leave
-            # one folder per instance in the temporary directory: gigabytes over a sweep).
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+        self._forget()
 
     def __enter__(self) -> "SlaveInstance":
         return self

@@ -1,9 +1,8 @@
 """FMU log messages for fmpy hosts.
 
-pythonfmu 0.7 forwards an FMU's log messages, errors included, only when the host enables
-debug logging, so every harness run instantiates with `debug_logging=True` and routes the
-messages through this logger: warnings are echoed to stderr, errors are kept for the one-line
-error report of the failing call.
+The FMUs send errors always and warnings with debug logging on; the harness instantiates
+with logging on and routes the messages through this logger: warnings are echoed to stderr,
+errors are kept for the one-line error report of the call whose status said it failed.
 """
 
 import sys
@@ -31,8 +30,9 @@ class FmuLog:
         return [t for label, _, t in self.messages[since:] if label in ("ERROR", "FATAL")]
 
     def first_error(self, since: int = 0) -> str | None:
-        """The most specific error: the FMU's own message rather than the binary's wrapper
-        ("Fatal py exception encountered: ...") around it."""
+        return next(iter(self.errors(since)), None)
+
+    def last_error(self, since: int = 0) -> str | None:
+        """The latest error: the one the failing call logged."""
         errors = self.errors(since)
-        specific = [e for e in errors if not e.startswith("Fatal py exception")]
-        return (specific or errors or [None])[0]
+        return errors[-1] if errors else None

@@ -16,8 +16,7 @@ import contextlib
 import dataclasses
 import json
 import math
-import sys
-import time
+import time as _time
 import zipfile
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 from dataclasses import dataclass
@@ -67,18 +66,23 @@ def _samples(observer, slave: int, vr: int, count: int) -> tuple[np.ndarray, np.
     return np.array(times[:n], dtype=float) * 1e-9, np.array(values[:n])
 
 
-def _forget_fmu_modules(system) -> None:
-    """Drop the FMUs' Python modules that libcosim's run imported.
+def _check_initialisation(ssp: Path) -> None:
+    """Initialise every component once in this project's master before libcosim does.
 
-    libcosim unpacks the FMUs into a temporary folder and deletes it after the run, while
-    Python keeps their modules by name (README: one version of each FMU type per process).
-    The next host in this process would then run code whose resource files are gone; so
-    the modules go, and the next instantiation imports them from its own resources.
+    libcosim (as libcosimpy 0.0.6 ships it) throws from a worker thread when an FMU's
+    fmi2ExitInitializationMode returns fmi2Error, and the process ends in std::terminate
+    (SIGABRT), whatever the caller catches. A bad parameter therefore becomes a
+    LibcosimError naming the component and the FMU's reason, and libcosim never sees it.
     """
-    for identifier in {Path(c.source).stem for c in system.components}:
-        for name in list(sys.modules):
-            if name == identifier or name.split(".")[0] == f"_smacosim_{identifier}":
-                del sys.modules[name]
+    from . import master
+
+    package = master.open_package(ssp)
+    try:
+        master.Simulation(package).check_initialisation()
+    except (master.MasterError, ValueError) as exc:
+        raise LibcosimError(f"{ssp}: {exc}") from None
+    finally:
+        package.close()
 
 
 def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
@@ -91,6 +95,7 @@ def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
 
     ssp = Path(ssp)
     system = _system(ssp)
+    _check_initialisation(ssp)
     stop = float(system.stop_time if stop is None else stop)
     n_steps = round((stop - system.start_time) / system.step_size)
     log_output_level(CosimLogLevel.WARNING)  # FMU errors still show
@@ -109,8 +114,10 @@ def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
                 if c.kind == kind and c.type == "Real":
                     recorded.append((f"{comp.name}.{c.name}", slave, refs[c.name]))
                     observer.start_time_series(slave, refs[c.name], CosimVariableType.REAL)
+    started = _time.perf_counter()
     if not execution.simulate_until(round(stop * 1e9)):
         raise LibcosimError(f"{ssp}: libcosim stopped: {get_last_error_message()}")
+    stepping = _time.perf_counter() - started
     columns: dict[str, np.ndarray] = {}
     time = None
     for column, slave, vr in recorded:
@@ -124,11 +131,13 @@ def run(ssp: Path | str, stop: float | None = None) -> pd.DataFrame:
         reached = "nothing" if time is None else f"{time[-1]} s"
         raise LibcosimError(f"{ssp}: libcosim recorded up to {reached}, not {stop} s")
     del observer, execution  # frees the FMU instances
-    _forget_fmu_modules(system)
     frame = pd.DataFrame({"time": time, **columns})
     with contextlib.suppress(Exception):
         frame.attrs["versions"] = {"libcosimpy": version("libcosimpy")}
-    frame.attrs.update({"ssp": str(ssp), "system": system.name, "master": "libcosim", "stop": stop})
+    frame.attrs.update(
+        {"ssp": str(ssp), "system": system.name, "master": "libcosim", "stop": stop}
+        | {"wall_time_s": stepping}
+    )
     return frame
 
 
@@ -176,12 +185,12 @@ def compare(ssp: Path | str, stop: float | None = None) -> Comparison:
     from . import master
 
     ssp = Path(ssp)
-    started = time.perf_counter()
+    started = _time.perf_counter()
     ours_lc = run(ssp, stop)
-    middle = time.perf_counter()
+    middle = _time.perf_counter()
     system = _system(ssp)
     ours = master.run(ssp, algorithm="jacobi", stop=stop, sets=initial_inputs(system, ours_lc))
-    done = time.perf_counter()
+    done = _time.perf_counter()
     deviations = {}
     for column in ours.columns[1:]:
         a, b = ours_lc[column].to_numpy(), ours[column].to_numpy()

@@ -41,6 +41,7 @@ from . import ssv
 from .fmi_host import FmuCallError, SlaveInstance
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+_STATUS = {2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
 
 class MasterError(RuntimeError):
@@ -109,6 +110,10 @@ class _Unit:
     input_values: object = None
     output_values: object = None
     sources: list = field(default_factory=list)  # per input: (unit, out index, factor, offset)
+    handle: object = None  # the fmi2Component
+    set_real: object = None  # the binary's fmi2SetReal, fmi2DoStep, fmi2GetReal
+    do_step: object = None
+    get_real: object = None
     fixed: list = field(default_factory=list)  # unconnected inputs: (index, value)
 
 
@@ -340,11 +345,21 @@ class Simulation:
             for unit in units.values():
                 unit.instance.close()
 
+    def check_initialisation(self) -> None:
+        """Instantiate and initialise each component once, then free it: a MasterError names
+        the first component whose parameters its FMU refuses."""
+        for comp in self.package.system.components:
+            self._instantiate(comp).instance.close()
+
     def _instantiate(self, comp) -> _Unit:
         try:
             instance = SlaveInstance(self.fmu_paths[comp.name], comp.name)
+        except FmuCallError as exc:
+            raise MasterError(f"component {comp.name}: {exc}") from None
+        try:
             instance.initialize(start_time=self.start, **self.parameters.get(comp.name, {}))
         except FmuCallError as exc:
+            instance.close()
             raise MasterError(f"component {comp.name}: {exc.detail}") from None
         inputs = [c.name for c in comp.connectors if c.kind == "input" and c.type == "Real"]
         outputs = [c.name for c in comp.connectors if c.kind == "output" and c.type == "Real"]
@@ -353,6 +368,15 @@ class Simulation:
         unit.output_vrs = (c_uint * len(outputs))(*[instance.vr(n) for n in outputs])
         unit.input_values = (c_double * len(inputs))()
         unit.output_values = (c_double * len(outputs))()
+        # fmpy's wrappers raise on a bad status before the FMU's message can be read: the
+        # stepping loop calls the library's functions (argument types set by fmpy) directly
+        dll = instance.slave.dll
+        unit.handle = instance.slave.component
+        unit.set_real, unit.do_step, unit.get_real = (
+            dll.fmi2SetReal,
+            dll.fmi2DoStep,
+            dll.fmi2GetReal,
+        )
         return unit
 
     def _wire(self, units) -> None:
@@ -434,30 +458,27 @@ class Simulation:
                     src, index, factor, offset = source
                     values[i] = factor * src.output_values[index] + offset
             if unit.inputs:
-                status = unit.instance.slave.fmi2SetReal(
-                    unit.instance.slave.component, unit.input_vrs, len(unit.inputs), values
-                )
+                status = unit.set_real(unit.handle, unit.input_vrs, len(unit.inputs), values)
                 if status > 1:
                     self._fail(unit, "fmi2SetReal", status)
 
     def _do_step(self, unit, t, h) -> None:
-        slave = unit.instance.slave
-        status = slave.fmi2DoStep(slave.component, t, h, 1)
+        status = unit.do_step(unit.handle, t, h, 1)
         if status > 1:
             self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
 
     def _read_outputs(self, unit, t) -> None:
         if unit.outputs:
-            slave = unit.instance.slave
-            status = slave.fmi2GetReal(
-                slave.component, unit.output_vrs, len(unit.outputs), unit.output_values
+            status = unit.get_real(
+                unit.handle, unit.output_vrs, len(unit.outputs), unit.output_values
             )
             if status > 1:
                 self._fail(unit, f"fmi2GetReal at t = {t:.6g} s", status)
 
     def _fail(self, unit, call, status) -> None:
-        detail = unit.instance.log.first_error() or f"status {status}"
-        raise MasterError(f"component {unit.name}: {call} failed: {detail}")
+        label = _STATUS.get(status, str(status))
+        detail = unit.instance.log.last_error() or "the FMU logged no reason"
+        raise MasterError(f"component {unit.name}: {call} returned {label}: {detail}")
 
     @staticmethod
     def _store(table, row, units) -> None:

@@ -1,5 +1,6 @@
 """Shared fixtures: the FMUs are built once per test session from the working tree."""
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -43,3 +44,22 @@ def loop_results(ssp_dir):
         return cache[key]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> Path:
+    """tests/c_host/fmi2_host.c compiled: a plain C FMI host with no Python linked."""
+    from harness import fmu_binary
+
+    out = tmp_path_factory.mktemp("c_host") / "fmi2_host"
+    source = Path(__file__).parent / "c_host" / "fmi2_host.c"
+    subprocess.run(
+        [
+            *(fmu_binary.compiler(), "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"),
+            *(f"-I{fmu_binary.FMI_HEADERS}", "-o", str(out), str(source), "-ldl"),
+        ],
+        check=True,
+    )
+    needed = subprocess.run(["ldd", str(out)], capture_output=True, text=True).stdout
+    assert "python" not in needed.lower(), needed
+    return out

@@ -1,5 +1,6 @@
 """The build pipeline: discovery, the generated entry module, reproducible model descriptions."""
 
+import json
 import zipfile
 
 import pytest
@@ -15,13 +16,24 @@ def test_every_model_folder_declares_its_fmus():
     assert sources["SmaWire"].package == "_smacosim_SmaWire"
 
 
-def test_entry_module_subclasses_the_project_slave_and_balances_pythonfmu(wire_fmu):
+def test_the_fmu_carries_our_binary_and_names_its_slave_class(wire_fmu):
     with zipfile.ZipFile(wire_fmu) as zf:
-        entry = zf.read("resources/SmaWire.py").decode()
-        assert zf.read("resources/slavemodule.txt").decode() == "SmaWire"
-    assert "from _smacosim_SmaWire.sma_wire.slave import SmaWireSlave" in entry
-    assert 'globals().setdefault("_instantiation_refs", []).append(globals())' in entry
-    assert "class SmaWire(SmaWireSlave):" in entry
+        names = set(zf.namelist())
+        descriptor = json.loads(zf.read("resources/sma_cosim_fmu.json"))
+    assert {n for n in names if n.startswith("binaries/")} == {"binaries/linux64/SmaWire.so"}
+    assert "resources/SmaWire.py" not in names and "resources/slavemodule.txt" not in names
+    assert descriptor == {
+        "package": "_smacosim_SmaWire",
+        "module": "sma_wire.slave",
+        "class": "SmaWireSlave",
+    }
+
+
+def test_identical_sources_give_byte_identical_fmus(wire_fmu, tmp_path):
+    again = build_all(tmp_path, only=["SmaWire"])[0]
+    assert again.read_bytes() == wire_fmu.read_bytes()
+    md = read_model_description(str(again))
+    assert md.generationDateAndTime is None
 
 
 def test_identical_sources_give_the_same_guid(wire_fmu, tmp_path):

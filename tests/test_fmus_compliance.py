@@ -53,8 +53,7 @@ def test_fmpy_cli_info_and_simulate_work_with_the_default_experiment(fmu, tmp_pa
         capture_output=True,
         text=True,
     )
-    # strict: pythonfmu's teardown used to corrupt the heap at exit (SIGABRT after the
-    # results were written); the runtime's exit hook prevents it (test below)
+    # strict: a crash at exit after the results were written would show here
     assert done.returncode == 0, done.stderr
     md = read_model_description(str(fmu))
     lines = out.read_text().splitlines()
@@ -79,18 +78,3 @@ def test_bundled_sources_use_only_the_standard_library_and_their_own_package(fmu
                 else:
                     continue
                 assert set(roots) <= allowed, f"{name} imports {roots}"
-
-
-def test_a_python_host_releases_pythonfmus_state_before_exit(wire_fmu):
-    # The exit hook of fmus/_runtime/slave.py; without it pythonfmu 0.7.0's ELF destructor
-    # touches a global the C++ exit handlers have freed (valgrind: invalid read).
-    script = (
-        "import sys\n"
-        "from harness.fmi_host import SlaveInstance\n"
-        f"with SlaveInstance({str(wire_fmu)!r}, 'w') as fmu:\n"
-        "    fmu.initialize()\n"
-        "print(sys.modules['_smacosim_SmaWire._runtime.slave']._TEARDOWN_GUARDED)\n"
-    )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "True"

@@ -1,5 +1,5 @@
 """Every built FMU in a plain C process (tests/c_host/fmi2_host.c: no Python linked, no
-LD_PRELOAD): the binary shim loads the Python library itself, the outputs equal fmpy's for
+LD_PRELOAD): the FMU binary loads the Python library itself, the outputs equal fmpy's for
 the same inputs, a missing Python library gives a readable message instead of a crash, and
 the process exits cleanly."""
 
@@ -14,35 +14,19 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from harness import shim
+from harness import fmu_binary
 from harness.build import discover
 from harness.catalogue import LOOPS, SSP_SOURCES
 from harness.fmi_host import SlaveInstance
 from harness.ssd import read as read_ssd
 
 IDENTIFIERS = [src.identifier for src in discover()]
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
 N_STEPS = 300
-MISSING_PYTHON = "cannot load the Python"
-
-
-@pytest.fixture(scope="session")
-def c_host(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    subprocess.run(
-        [
-            *(shim.compiler(), "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"),
-            *(f"-I{shim.FMI_HEADERS}", "-o", str(out), str(HOST_SOURCE), "-ldl"),
-        ],
-        check=True,
-    )
-    needed = subprocess.run(["ldd", str(out)], capture_output=True, text=True).stdout
-    assert "python" not in needed.lower(), needed
-    return out
+MISSING_PYTHON = "cannot load a Python library"
 
 
 def _plain_env(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", shim.ENV_VAR)}
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", fmu_binary.ENV_VAR)}
     env.update(extra)
     return env
 
@@ -159,7 +143,7 @@ def _assert_readable_failure(done):
     log_lines = [line for line in done.stderr.splitlines() if line.startswith("log: [4]")]
     assert log_lines and MISSING_PYTHON in log_lines[0], done.stderr  # via the FMI logger
     assert any(
-        line.startswith("FMU instance SmaWire: " + MISSING_PYTHON)
+        line.startswith("FMU instance SmaWire: fmi2Instantiate: " + MISSING_PYTHON)
         for line in done.stderr.splitlines()
     ), done.stderr  # and on stderr
 
@@ -167,7 +151,7 @@ def _assert_readable_failure(done):
 def test_an_unfindable_python_library_fails_instantiation_with_a_message(wire, c_host):
     unpacked, md, script = wire
     missing = "/nonexistent/libpython3.so"
-    done = _run_host(c_host, unpacked, md, script, _plain_env(**{shim.ENV_VAR: missing}))
+    done = _run_host(c_host, unpacked, md, script, _plain_env(**{fmu_binary.ENV_VAR: missing}))
     _assert_readable_failure(done)
     assert missing in done.stderr
 
@@ -175,10 +159,12 @@ def test_an_unfindable_python_library_fails_instantiation_with_a_message(wire, c
 def test_the_default_search_failing_names_every_place_tried(wire, c_host, tmp_path):
     unpacked, md, script = wire
     copy = shutil.copytree(unpacked, tmp_path / "fmu")
-    nowhere = shim.PythonLibrary(
-        shim.build_python().version, "libpython-absent.so.1.0", "/nonexistent/lib/libpython.so"
+    nowhere = fmu_binary.PythonLibrary(
+        fmu_binary.build_python().version,
+        "libpython-absent.so.1.0",
+        "/nonexistent/lib/libpython.so",
     )
-    (copy / "binaries" / "linux64" / "SmaWire.so").write_bytes(shim.compile_shim(nowhere))
+    (copy / "binaries" / "linux64" / "SmaWire.so").write_bytes(fmu_binary.compile_binary(nowhere))
     done = _run_host(c_host, copy, md, script)
     _assert_readable_failure(done)
     assert "/nonexistent/lib/libpython.so" in done.stderr
@@ -187,8 +173,8 @@ def test_the_default_search_failing_names_every_place_tried(wire, c_host, tmp_pa
 
 @pytest.mark.parametrize("unload", [True, False], ids=["unloaded", "kept-loaded"])
 def test_the_embedded_interpreter_shuts_down_cleanly_at_exit(wire, c_host, tmp_path, unload):
-    # pythonfmu's ELF destructor would reset a global freed by the C++ exit handlers
-    # (valgrind: invalid read in finalizePythonInterpreter); the shim finalises first
+    # the binary never finalises the interpreter and has no destructor: nothing runs at
+    # unload or exit that could touch freed memory
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind is not installed")
@@ -218,7 +204,7 @@ def test_the_embedded_interpreter_shuts_down_cleanly_at_exit(wire, c_host, tmp_p
 
 @pytest.mark.parametrize("library", [None, "/nonexistent/libpython3.so"], ids=["default", "env"])
 def test_a_python_host_keeps_its_own_python(wire, library):
-    # inside a Python process the shim loads no Python library: one that cannot load
+    # inside a Python process the binary loads no Python library: one that cannot load
     # changes nothing, and no second libpython is mapped
     unpacked, _, _ = wire
     code = (
@@ -229,7 +215,7 @@ def test_a_python_host_keeps_its_own_python(wire, library):
         "maps = open('/proc/self/maps').read().splitlines()\n"
         "print(len({line.split()[-1] for line in maps if 'libpython' in line}))\n"
     )
-    env = _plain_env(**({shim.ENV_VAR: library} if library else {}))
+    env = _plain_env(**({fmu_binary.ENV_VAR: library} if library else {}))
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
     )
@@ -241,9 +227,9 @@ def test_a_python_host_keeps_its_own_python(wire, library):
 @pytest.mark.parametrize("identifier", IDENTIFIERS)
 def test_model_description_states_the_run_time_requirements(identifier, fmu_dir):
     md = read_model_description(str(fmu_dir / f"{identifier}.fmu"))
-    version = f"{sys.version_info.major}.{sys.version_info.minor}"
-    assert f"Needs Python {version}" in md.description
-    assert "no third-party packages" in md.description
+    assert "CPython 3.11 or newer" in md.description
+    assert "standard library only" in md.description
+    assert fmu_binary.ENV_VAR in md.description
     with zipfile.ZipFile(fmu_dir / f"{identifier}.fmu") as zf:
-        names = set(zf.namelist())
-    assert f"binaries/linux64/{identifier}{shim.REAL_SUFFIX}" in names
+        binaries = {n for n in zf.namelist() if n.startswith("binaries/")}
+    assert binaries == {f"binaries/linux64/{identifier}.so"}

@@ -92,16 +92,16 @@ def _rewritten(source: Path, target: Path, old: bytes, new: bytes) -> Path:
     return target
 
 
-def test_an_fmu_failing_initialisation_stops_libcosim_with_an_error(ssp_dir, tmp_path):
-    # a bad parameter latches the FMU (fmus/_runtime/slave.py); its outputs read as 0, not
-    # as a None that would leave a Python error set in pythonfmu and abort the process
+def test_an_fmu_failing_initialisation_is_an_error_naming_it_not_an_abort(ssp_dir, tmp_path):
+    # libcosim itself aborts the process on an fmi2Error from fmi2ExitInitializationMode
+    # (std::terminate from a worker thread): run() initialises each component first
     bad = _rewritten(
         ssp_dir / "strain_pi_ki55.ssp",
         tmp_path / "bad.ssp",
         b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
         b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
     )
-    with pytest.raises(LibcosimError, match=r"bad\.ssp: libcosim stopped: .*wire"):
+    with pytest.raises(LibcosimError, match=r"bad\.ssp: component wire: .*mass = -1\.0 kg"):
         run(bad, stop=1.0)
 
 

@@ -166,3 +166,27 @@ def test_a_failing_fmu_parameter_names_component_and_parameter(unpacked, capsys)
 def test_debug_shows_the_traceback(unpacked):
     with pytest.raises(Exception, match="contoller"):
         main(["--debug", "run", str(unpacked), "--set", "contoller.Kp=1"])
+
+
+def test_a_failed_initialisation_leaves_no_extracted_fmu_behind(unpacked, tmp_path, monkeypatch):
+    import tempfile
+
+    from harness.master import MasterError
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    with pytest.raises(MasterError, match=r"component wire: .*length = -1\.0 mm"):
+        run(unpacked, sets=["wire.length=-1"], stop=0.1)
+    assert list(scratch.iterdir()) == []
+
+
+def test_a_refused_step_names_component_time_and_the_fmus_reason(unpacked):
+    from harness.master import MasterError
+
+    # a wire so long that the supply cannot drive it: the DAQ's reading overflows
+    with pytest.raises(MasterError) as err:
+        run(unpacked, sets=["wire.length=1e308"], stop=1.0)
+    message = str(err.value)
+    assert message.startswith("component ") and "fmi2DoStep at t = " in message
+    assert "returned fmi2Discard: " in message and "refused, state unchanged" in message

@@ -124,9 +124,9 @@ def test_unknown_value_reference_is_an_error_message_not_a_crash(wire_fmu):
 
 def test_parameters_are_fixed_after_initialisation(wire_fmu):
     with _started(wire_fmu, "fixed") as fmu:
-        fmu.set(length=50.0)
+        with pytest.raises(FmuCallError, match="parameter length is fixed after initialisation"):
+            fmu.set(length=50.0)
         assert fmu.get("length") == [100.0]
-        assert any("fixed after initialisation" in t for _, _, t in fmu.log.messages)
 
 
 def test_failing_and_good_instances_alternate_safely_in_one_process(wire_fmu, tmp_path):

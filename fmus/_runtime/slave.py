@@ -1,31 +1,30 @@
-"""`ModelSlave`: turns a model class and its variable table into a pythonfmu co-simulation slave.
+"""`ModelSlave`: turns a model class and its variable table into an FMI 2.0 co-simulation slave.
 
-No exception ever leaves this class into pythonfmu's binary. pythonfmu 0.7.0 turns a Python
-exception into fmi2Fatal, and its exception path corrupts the host process: it releases
-Python references it does not own and, after fmi2FreeInstance, glibc reports heap corruption
-(reproduced with a ten-line FMU whose `exit_initialization_mode` raises). So:
+The FMU's binary (fmus/_binary/fmi2_cpython.c) calls one `fmi2_*` method per FMI function;
+each returns the FMI status (or the values, for a get), and any exception it raises becomes
+fmi2Error with the exception's message logged. The statuses are the contract:
 
-- a bad parameter (non-finite, out of range, inconsistent) makes initialisation fail
-  *softly*: `fmi2ExitInitializationMode` logs the error (status fmi2Error, naming variable,
-  value and allowed range) and latches the instance as failed; every later `fmi2DoStep`
-  returns fmi2Discard and repeats the message. The FMI status of fmi2ExitInitializationMode
-  itself is fmi2OK, because pythonfmu has no other way to return anything else; hosts that
-  watch the log (our harness does) treat the error message as the failure;
+- a bad parameter (non-finite, out of range, inconsistent) makes `fmi2ExitInitializationMode`
+  return fmi2Error, its logged message naming variable, value and allowed range; the failure
+  is latched, so every later `fmi2DoStep` returns fmi2Error with the same message until
+  `fmi2Reset`;
 - a refused step (non-finite or out-of-range input, a model error, a non-finite output)
-  returns False, which pythonfmu maps to fmi2Discard with fmi2LastSuccessfulTime at the start
-  of the step; the reason is logged with status fmi2Error and the state is left exactly as
-  before, so the instance stays usable;
-- get/set of an unknown value reference or of the wrong type logs an error and changes or
-  returns nothing (0 for a get) instead of raising.
+  returns fmi2Discard, fmi2LastSuccessfulTime stays at the start of the step, and the state
+  is exactly as before, so the instance stays usable;
+- get/set of an unknown value reference, of the wrong type, of an output, or of a parameter
+  after initialisation returns fmi2Error and changes nothing;
+- a state from another FMU, or bytes that are not a serialised state of this FMU, are refused
+  with fmi2Error; a state restores its parameters together with the model built from them.
+
+Messages go to `log_queue` as (status, category, message), which the binary forwards to the
+host's logger: errors always, the rest only with debug logging on for their category.
+
+pythonfmu's `Fmi2Slave` supplies the variable registration and the model description that
+`sma-cosim build` writes; its own binary is not used.
 """
 
-import atexit
-import ctypes
-import hashlib
+import json
 import math
-import os
-import sys
-import uuid
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -39,45 +38,34 @@ from .variables import ParameterError, Variable, describe_failure
 
 _PYTHONFMU_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
-_TEARDOWN_GUARDED = False
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+#: Log categories, declared in the model description; a message's category is its status's.
+LOG_CATEGORIES = {
+    "logStatusWarning": "Messages with status fmi2Warning: a value ignored or corrected.",
+    "logStatusDiscard": "Messages with status fmi2Discard.",
+    "logStatusError": "Messages with status fmi2Error: always sent, debug logging or not.",
+    "logStatusFatal": "Messages with status fmi2Fatal: always sent, debug logging or not.",
+    "logAll": "Every message.",
+}
+_CATEGORY_OF = {
+    OK: "logAll",
+    WARNING: "logStatusWarning",
+    DISCARD: "logStatusDiscard",
+    ERROR: "logStatusError",
+    FATAL: "logStatusFatal",
+}
+STATE_FORMAT = "sma-cosim-fmu-state/1"  # first field of every serialised state
 
-
-def _guard_library_teardown(resources: str | None, identifier: str) -> None:
-    """Release pythonfmu's interpreter state before the process exits.
-
-    pythonfmu 0.7.0's binary resets its global `pyState` from an ELF destructor that runs
-    after the C++ exit handlers have destroyed that global: a use-after-free that corrupts
-    the heap at exit (valgrind: invalid read in finalizePythonInterpreter; seen as
-    "corrupted double-linked list" and SIGABRT after `fmpy simulate` wrote its results).
-    Calling the binary's exported `finalizePythonInterpreter` from a Python exit hook
-    releases the state while everything is alive, so the late reset finds nothing to free.
-    Only in a Python host (a process with a command line): in an interpreter the binary
-    embedded itself, the hook would run on the binary's own finalising thread.
-    """
-    global _TEARDOWN_GUARDED
-    if _TEARDOWN_GUARDED or not sys.platform.startswith("linux") or not resources:
-        return
-    if not getattr(sys, "argv", None) or not sys.argv[0]:
-        return
-    binary = os.path.join(
-        os.path.dirname(resources.rstrip("/")), "binaries", "linux64", f"{identifier}.so"
-    )
-    try:
-        finalize = ctypes.CDLL(binary).finalizePythonInterpreter  # the loaded library
-    except (OSError, AttributeError):
-        return
-    finalize.restype = None
-    atexit.register(finalize)
-    _TEARDOWN_GUARDED = True
-
-
-#: What every FMU needs at run time, stated in its model description: the Python version
-#: that built it (its shared library is what the linux64 binary shim loads, harness/shim.py).
+#: What every FMU needs at run time, stated in its model description.
 REQUIREMENTS = (
-    f"Needs Python {sys.version_info.major}.{sys.version_info.minor} "
-    f"(on Linux its shared library libpython{sys.version_info.major}.{sys.version_info.minor}"
-    ", loaded by any FMI host); standard library only, no third-party packages."
+    "Runs on CPython 3.11 or newer, standard library only: in a Python host on the host's "
+    "interpreter; in any other FMI host (Linux x86-64) the binary loads the Python shared "
+    "library the FMU was built with, or the one $SMA_COSIM_LIBPYTHON names."
 )
+
+
+class FmuStateError(ValueError):
+    """Bytes or an object that are not a state of this FMU."""
 
 
 class ModelSlave(Fmi2Slave):
@@ -95,20 +83,40 @@ class ModelSlave(Fmi2Slave):
     license = "MIT"
     version = "0.1.0"
 
+    log_categories = LOG_CATEGORIES
+
     def __init__(self, **kwargs: Any) -> None:
+        logging_on = bool(kwargs.pop("logging_on", False))
         super().__init__(**kwargs)
-        self._model: Model | None = None
-        self._failure: str | None = None  # latched initialisation error
-        self._values: dict[str, Any] = {v.name: v.start for v in self.variables}
+        self._debug = logging_on
+        self._categories: frozenset[str] | None = None  # None: every category
         self._inputs = [v for v in self.variables if v.causality == "input"]
         self._parameters = [v for v in self.variables if v.causality == "parameter"]
         for var in self.variables:
             self.register_variable(self._pythonfmu_variable(var), nested=False)
-        # value reference -> (variable, FMI type), for get/set without pythonfmu's per-call
-        # isinstance chain and without its exceptions
+        # value reference -> variable, for get/set without pythonfmu's per-call isinstance chain
         by_name = {v.name: v for v in self.variables}
         self._by_vr = {vr: by_name[sv.name] for vr, sv in self.vars.items()}
-        _guard_library_teardown(self.resources, type(self).__name__)
+        # the hot path of a step (set inputs, doStep, get outputs) without per-value dispatch
+        self._real_names = {vr: v.name for vr, v in self._by_vr.items() if v.type == "Real"}
+        self._real_inputs = {
+            vr: v.name
+            for vr, v in self._by_vr.items()
+            if v.type == "Real" and v.causality == "input"
+        }
+        # inputs whose value strictly inside (min, max) needs no further check
+        self._input_bounds = tuple(
+            (v, v.min, v.max) if v.type in ("Real", "Integer") else (v, None, None)
+            for v in self._inputs
+        )
+        self._instantiated()
+
+    def _instantiated(self) -> None:
+        """The state right after fmi2Instantiate (and fmi2Reset): start values, no model."""
+        self._model: Model | None = None
+        self._failure: str | None = None  # latched initialisation error
+        self._values: dict[str, Any] = {v.name: v.start for v in self.variables}
+        self._last_successful_time = 0.0
 
     # --- variable plumbing -------------------------------------------------------------
 
@@ -126,15 +134,15 @@ class ModelSlave(Fmi2Slave):
             setter=lambda value, v=var: self._set(v, value),
         )
 
-    def _get(self, kind: str, vrs) -> list:
+    def _get(self, kind: str, vrs) -> list | None:
+        """The values, or None after logging why not (the binary returns fmi2Error)."""
         values = []
         initial = None
         for vr in vrs:
             var = self._by_vr.get(vr)
             if var is None or var.type != kind:
                 self._error(f"fmi2Get{kind}: no {kind} variable with value reference {vr}")
-                values.append("" if kind == "String" else 0)
-                continue
+                return None
             value = self._values[var.name]
             if value is None:  # not calculated yet: initialisation mode, or it failed
                 if initial is None:
@@ -147,81 +155,178 @@ class ModelSlave(Fmi2Slave):
         """Outputs before initialisation has finished, calculated from the parameters and
         inputs as they are now (FMI: outputs are initial unknowns, readable in initialisation
         mode; libcosim reads them there to set connected inputs). Empty if the model cannot be
-        built from them yet (then 0: a None would leave a Python error set inside pythonfmu,
-        which aborts libcosim's process): the reason is reported by
-        fmi2ExitInitializationMode, as logged error, which hosts must watch."""
+        built from them yet (then 0): the reason is what fmi2ExitInitializationMode reports."""
         try:
             params = {v.name: self._values[v.name] for v in self._parameters}
             outputs = self.model_class(params, log=lambda _message: None).step(
                 self._input_values(), 0.0
             )
-        except Exception:  # never into pythonfmu
+        except (ParameterError, ModelError, TypeError, ValueError, ArithmeticError):
             return {}
         return outputs if all_finite(outputs) is None else {}
 
-    def _put(self, kind: str, vrs, values) -> None:
-        for vr, value in zip(vrs, values, strict=False):
+    def _put(self, kind: str, vrs, values) -> int:
+        """Set every value; fmi2Error (nothing of the failing one set) at the first refusal."""
+        if len(vrs) != len(values):
+            self._error(f"fmi2Set{kind}: {len(vrs)} value references but {len(values)} values")
+            return ERROR
+        for vr, value in zip(vrs, values, strict=True):
             var = self._by_vr.get(vr)
             if var is None or var.type != kind:
                 self._error(f"fmi2Set{kind}: no {kind} variable with value reference {vr}")
-            else:
-                self._set(var, value)
+                return ERROR
+            if not self._set(var, value):
+                return ERROR
+        return OK
 
-    def get_real(self, vrs):
-        return self._get("Real", vrs)
-
-    def get_integer(self, vrs):
-        return self._get("Integer", vrs)
-
-    def get_boolean(self, vrs):
-        return self._get("Boolean", vrs)
-
-    def get_string(self, vrs):
-        return self._get("String", vrs)
-
-    def set_real(self, vrs, values):
-        self._put("Real", vrs, values)
-
-    def set_integer(self, vrs, values):
-        self._put("Integer", vrs, values)
-
-    def set_boolean(self, vrs, values):
-        self._put("Boolean", vrs, values)
-
-    def set_string(self, vrs, values):
-        self._put("String", vrs, values)
-
-    def _set(self, var: Variable, value: Any) -> None:
+    def _set(self, var: Variable, value: Any) -> bool:
         if var.causality == "output":
-            self._warn(f"{var.name} is an output and cannot be set")
-            return
+            self._error(f"{var.name} is an output and cannot be set")
+            return False
         if var.causality == "parameter" and self._model is not None:
-            self._warn(
+            self._error(
                 f"parameter {var.name} is fixed after initialisation; "
-                f"new value {value!r} ignored (still {self._values[var.name]!r})"
+                f"new value {value!r} refused (still {self._values[var.name]!r})"
             )
-            return
+            return False
         try:
             self._values[var.name] = var.coerce(value)
-        except (TypeError, ValueError):
-            self._error(f"{var.name}: {value!r} is not a {var.type} value; ignored")
+        except (TypeError, ValueError, OverflowError):
+            self._error(f"{var.name}: {value!r} is not a {var.type} value; refused")
+            return False
+        return True
+
+    def log(self, msg: str, status: Fmi2Status | int = OK, category: str | None = None, debug=None):
+        """Queue a message for the host: errors always, the rest with debug logging on."""
+        level = int(status)
+        category = category or _CATEGORY_OF.get(level, "logAll")
+        if level < ERROR and not (
+            self._debug
+            and (
+                self._categories is None
+                or category in self._categories
+                or "logAll" in self._categories
+            )
+        ):
+            return
+        self.log_queue.append((level, category, msg))
 
     def _warn(self, message: str) -> None:
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+        self.log(f"{self.instance_name}: {message}", WARNING)
 
     def _error(self, message: str) -> None:
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        self.log(f"{self.instance_name}: {message}", ERROR)
 
-    # --- FMI life cycle ----------------------------------------------------------------
+    # --- the FMI functions, as the binary calls them -------------------------------------
 
-    def exit_initialization_mode(self) -> None:
-        try:
-            failure = self._initialise()
-        except Exception as exc:  # a bug, not bad input: report it, never raise into C++
-            failure = f"{type(exc).__name__}: {exc}"
+    def fmi2_set_debug_logging(self, on: int, categories: tuple[str, ...]) -> int:
+        unknown = sorted(set(categories) - set(self.log_categories))
+        if unknown:
+            self._error(
+                f"fmi2SetDebugLogging: unknown log categor{'y' if len(unknown) == 1 else 'ies'} "
+                f"{', '.join(unknown)}; known: {', '.join(self.log_categories)}"
+            )
+            return ERROR
+        self._debug = bool(on)
+        self._categories = frozenset(categories) if categories else None
+        return OK
+
+    def fmi2_setup_experiment(
+        self, tolerance_defined: int, tolerance: float, start: float, stop_defined: int, stop: float
+    ) -> int:
+        if not math.isfinite(start) or (
+            stop_defined and not (math.isfinite(stop) and stop >= start)
+        ):
+            self._error(
+                f"fmi2SetupExperiment: start {start!r} s and stop {stop!r} s must be finite, "
+                "stop not before start"
+            )
+            return ERROR
+        self._last_successful_time = start
+        self.setup_experiment(start, stop if stop_defined else None, tolerance or None)
+        return OK
+
+    def fmi2_enter_initialization_mode(self) -> int:
+        self.enter_initialization_mode()
+        return OK
+
+    def fmi2_exit_initialization_mode(self) -> int:
+        failure = self._initialise()
         if failure is not None:
             self._failure = f"initialisation failed: {failure}"
             self._error(self._failure)
+            return ERROR
+        return OK
+
+    def fmi2_do_step(self, current_time: float, step_size: float, _no_set_prior: int) -> int:
+        if self._model is None:
+            self._error(self._failure or "fmi2DoStep called before initialisation completed")
+            return ERROR
+        if self.do_step(current_time, step_size):
+            self._last_successful_time = current_time + step_size
+            return OK
+        self._last_successful_time = current_time
+        return DISCARD
+
+    def fmi2_last_successful_time(self) -> float:
+        return self._last_successful_time
+
+    def fmi2_terminate(self) -> int:
+        self.terminate()
+        return OK
+
+    def fmi2_reset(self) -> int:
+        self._instantiated()
+        return OK
+
+    def fmi2_free_instance(self) -> None:
+        self._model = None
+
+    def fmi2_get_real(self, vrs):
+        values = self._values
+        try:
+            out = [values[self._real_names[vr]] for vr in vrs]
+        except KeyError:  # not a Real: _get says which
+            return self._get("Real", vrs)
+        return out if None not in out else self._get("Real", vrs)
+
+    def fmi2_get_integer(self, vrs):
+        return self._get("Integer", vrs)
+
+    def fmi2_get_boolean(self, vrs):
+        return self._get("Boolean", vrs)
+
+    def fmi2_get_string(self, vrs):
+        return self._get("String", vrs)
+
+    def fmi2_set_real(self, vrs, values) -> int:
+        inputs = self._real_inputs
+        if len(vrs) == len(values) and all(vr in inputs for vr in vrs):
+            store = self._values
+            for vr, value in zip(vrs, values, strict=True):
+                store[inputs[vr]] = value  # a float from the binary; checked at doStep
+            return OK
+        return self._put("Real", vrs, values)
+
+    def fmi2_set_integer(self, vrs, values) -> int:
+        return self._put("Integer", vrs, values)
+
+    def fmi2_set_boolean(self, vrs, values) -> int:
+        return self._put("Boolean", vrs, values)
+
+    def fmi2_set_string(self, vrs, values) -> int:
+        return self._put("String", vrs, values)
+
+    def set_real(self, vrs, values) -> int:
+        return self._put("Real", vrs, values)
+
+    # pythonfmu's Python API, kept for code that drives a slave directly
+    get_real, get_integer = fmi2_get_real, fmi2_get_integer
+    get_boolean, get_string = fmi2_get_boolean, fmi2_get_string
+    set_integer = fmi2_set_integer
+    set_boolean, set_string = fmi2_set_boolean, fmi2_set_string
+
+    # --- life cycle ----------------------------------------------------------------------
 
     def _initialise(self) -> str | None:
         """Build the model from the parameters; the reason it cannot be built, or None."""
@@ -249,6 +354,7 @@ class ModelSlave(Fmi2Slave):
         return {v.name: self._values[v.name] for v in self._inputs}
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        """One step of the model; False (reason logged, state unchanged) if refused."""
         model = self._model
         if model is None:
             self._error(self._failure or "doStep called before initialisation completed")
@@ -257,8 +363,11 @@ class ModelSlave(Fmi2Slave):
             self._error(f"communication step size {step_size!r} s must be finite and > 0")
             return False
         inputs = self._input_values()
-        for var in self._inputs:
-            reason = var.check(inputs[var.name])
+        for var, lo, hi in self._input_bounds:
+            value = inputs[var.name]
+            if lo is not None and lo < value < hi:
+                continue
+            reason = var.check(value)
             if reason is not None:
                 self._error(
                     f"step at t = {current_time:.9g} s refused, state unchanged: "
@@ -284,37 +393,86 @@ class ModelSlave(Fmi2Slave):
         self._values.update(outputs)
         return True
 
-    # --- FMU state: the variable values plus the model's complete internal state ---------
+    # --- FMU state: every variable value plus the model's complete internal state --------
 
-    def _get_fmu_state(self) -> dict[str, Any]:
+    def _state_kind(self) -> str:
+        return self.model_class.__name__
+
+    def fmi2_get_fmu_state(self) -> dict[str, Any]:
         return {
+            "fmu": self._state_kind(),
             "values": dict(self._values),
             "model": None if self._model is None else self._model.get_state(),
             "failure": self._failure,
+            "time": self._last_successful_time,
         }
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+    def fmi2_set_fmu_state(self, state: Any) -> int:
+        """Restore `state`; its parameters come with it, and the model is rebuilt from them
+        when they differ from this instance's, so outputs and physics always agree."""
         try:
-            values = {name: state["values"][name] for name in self._values}
-            model = self._model
-            if state["model"] is not None:
-                if model is None:
-                    params = {v.name: values[v.name] for v in self._parameters}
-                    model = self.model_class(params, log=self._warn)
-                model.set_state(state["model"])
-            failure = state.get("failure")
-        except Exception as exc:  # a state from elsewhere: refuse it, keep ours
-            self._error(f"FMU state not restored, state unchanged: {type(exc).__name__}: {exc}")
-            return
+            values, model = self._checked_state(state)
+        except (FmuStateError, ParameterError, ModelError) as exc:
+            self._error(f"fmi2SetFMUstate: state refused, state unchanged: {exc}")
+            return ERROR
         self._values = values
-        self._model = None if state["model"] is None else model
-        self._failure = failure
+        self._model = model
+        self._failure = state["failure"]
+        self._last_successful_time = state["time"]
+        return OK
+
+    def _checked_state(self, state: Any) -> tuple[dict[str, Any], Model | None]:
+        if not isinstance(state, dict) or state.get("fmu") != self._state_kind():
+            kind = state.get("fmu") if isinstance(state, dict) else type(state).__name__
+            raise FmuStateError(f"not a state of a {self._state_kind()} FMU (it is {kind!r})")
+        missing = {"values", "model", "failure", "time"} - set(state)
+        if missing:
+            raise FmuStateError(f"state lacks {', '.join(sorted(missing))}")
+        saved = state["values"]
+        if not isinstance(saved, dict) or set(saved) != set(self._values):
+            raise FmuStateError("state holds other variables than this FMU's")
+        values = {}
+        for var in self.variables:
+            value = saved[var.name]
+            if value is not None:
+                try:
+                    value = var.coerce(value)
+                except (TypeError, ValueError, OverflowError):
+                    raise FmuStateError(f"{var.name} = {value!r} is not a {var.type}") from None
+            values[var.name] = value
+        if state["model"] is None:
+            return values, None
+        params = {v.name: values[v.name] for v in self._parameters}
+        model = self._model
+        if model is None or model.params != params:
+            model = self.model_class(params, log=self._warn)
+        try:
+            model.set_state(state["model"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FmuStateError(f"model state does not fit: {type(exc).__name__}: {exc}") from None
+        return values, model
+
+    def fmi2_serialize_fmu_state(self, state: Any) -> bytes:
+        self._checked_state(state)  # refuse what this instance would refuse to restore
+        return json.dumps([STATE_FORMAT, state], separators=(",", ":")).encode()
+
+    def fmi2_deserialize_fmu_state(self, data: bytes) -> dict[str, Any]:
+        try:
+            document = json.loads(data.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise FmuStateError(f"not a serialised FMU state ({exc})") from None
+        if not (isinstance(document, list) and len(document) == 2 and document[0] == STATE_FORMAT):
+            raise FmuStateError(f"not a serialised FMU state of format {STATE_FORMAT}")
+        self._checked_state(document[1])
+        return document[1]
 
     # --- model description: units, ranges, structure (run at build time only) -----------
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         root = super().to_xml(model_options or {})
-        root.set("guid", f"{{{self._build_guid()}}}")
+        # `sma-cosim build` sets the GUID from the FMU's final content; a build date would
+        # make two builds of the same sources differ
+        root.attrib.pop("generationDateAndTime", None)
         root.set("description", f"{root.get('description', '').strip()} {REQUIREMENTS}".strip())
         by_name = {v.name: v for v in self.variables}
         for element in root.iter("ScalarVariable"):
@@ -345,19 +503,6 @@ class ModelSlave(Fmi2Slave):
                 SubElement(outputs, "Unknown", index=index, dependencies="")
                 SubElement(initial, "Unknown", index=index)
         return root
-
-    def _build_guid(self) -> uuid.UUID:
-        """A GUID from the FMU's bundled sources, so identical sources give identical FMUs."""
-        digest = hashlib.sha256(type(self).__name__.encode())
-        if self.resources and os.path.isdir(self.resources):
-            for folder, dirs, files in sorted(os.walk(self.resources)):
-                dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-                for name in sorted(files):
-                    path = os.path.join(folder, name)
-                    digest.update(os.path.relpath(path, self.resources).encode())
-                    with open(path, "rb") as handle:
-                        digest.update(handle.read())
-        return uuid.UUID(bytes=digest.digest()[:16], version=5)
 
 
 def _number(value: float, kind: str) -> str:

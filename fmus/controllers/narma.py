@@ -59,8 +59,13 @@ from .._runtime.sampling import SampleClock
 WEIGHTS_FORMAT = "sma-cosim/narma-l2"
 WEIGHTS_VERSION = 1
 WEIGHTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "narma_weights")
-#: The weight folder's place inside a package root (`fmus`, or `_smacosim_NarmaL2` in an FMU)
-WEIGHTS_SUBDIR = (__name__.split(".")[0], "controllers", "narma_weights")
+#: The weight folder's place inside a package root (`fmus`, or `_smacosim_NarmaL2` in an FMU):
+#: the root folder's name on disk (in an FMU the module's name carries a build tag too)
+WEIGHTS_SUBDIR = (
+    os.path.basename(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+    "controllers",
+    "narma_weights",
+)
 
 
 def weights_dir_in(resources: str) -> str:

@@ -1,0 +1,1013 @@
+/*
+ * The FMI 2.0 co-simulation binary of every sma-cosim FMU: each fmi2* function calls the FMU's
+ * Python slave (fmus/_runtime/slave.py, `ModelSlave.fmi2_*`) through the CPython C API.
+ *
+ * Rules this file keeps, and why:
+ *
+ * - Stable ABI only, resolved at run time. No Python header, no link against libpython:
+ *   every Python function used is one of the limited API of CPython 3.11 (which later
+ *   versions keep), declared below and looked up with dlsym. So one binary runs on any
+ *   CPython >= 3.11 and loads into processes that have no Python at all.
+ * - Whose interpreter. If the process already has an initialised Python (fmpy, libcosimpy,
+ *   any Python host), the FMU runs on it. Otherwise the binary loads a Python library with
+ *   RTLD_GLOBAL ($SMA_COSIM_LIBPYTHON if set, else the library recorded at build time, else
+ *   its soname on the default search path), initialises it and releases the GIL.
+ * - The interpreter is never finalised by this binary. Other FMUs (other copies of this
+ *   binary, any type) may still be running on it, and the host may unload the FMUs in any
+ *   order or leave from main with instances alive. No destructor, no atexit handler: when
+ *   the host unloads this library, nothing runs; the interpreter and libpython stay mapped
+ *   for the others. Python holds no pointer into this library (no callbacks, no C types),
+ *   so unloading it never leaves Python with a dangling pointer: log messages travel from
+ *   Python to C through a plain list that the binary drains after each call.
+ * - The GIL is taken for every call, from whatever thread calls. A thread Python does not
+ *   know gets one thread state that lives with the interpreter, so later calls only take
+ *   and drop the GIL (creating and destroying a thread state per call costs more than the
+ *   call itself).
+ * - Every Python exception becomes fmi2Error (fmi2Fatal only if the instance cannot be made)
+ *   with the exception's type and message logged. Error and fatal messages always reach the
+ *   host's logger; the others only with debug logging on (fmi2SetDebugLogging, categories).
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include "fmi2Functions.h"
+
+#ifndef LIBPYTHON_PATH
+#define LIBPYTHON_PATH "" /* the build's Python library, an absolute path or "" */
+#endif
+#ifndef LIBPYTHON_SONAME
+#define LIBPYTHON_SONAME "libpython3.so"
+#endif
+#define LIBPYTHON_ENV "SMA_COSIM_LIBPYTHON"
+#define ENTRY_FILE "sma_cosim_entry.py" /* in the FMU's resources folder */
+#define ERROR_CATEGORY "logStatusError"
+#define FATAL_CATEGORY "logStatusFatal"
+
+/* --- the CPython stable ABI, by hand --------------------------------------------------- */
+
+#ifdef CHECK_AGAINST_PYTHON_H
+/* Test builds only (tests/test_fmu_binary.py): every declaration below must match the
+ * limited API of the Python headers exactly, or this does not compile. */
+#define Py_LIMITED_API 0x030B0000
+#include <Python.h>
+#define PY_CHECK(ret, name, args)                                                          \
+    _Static_assert(__builtin_types_compatible_p(__typeof__(&name), ret(*) args),           \
+                   #name " is declared differently in Python.h");
+#else
+typedef struct _object PyObject;
+typedef struct _ts PyThreadState;
+typedef ssize_t Py_ssize_t;
+typedef int PyGILState_STATE;
+#endif
+#define PY_FILE_INPUT_VALUE 257 /* Py_file_input */
+#ifdef CHECK_AGAINST_PYTHON_H
+_Static_assert(PY_FILE_INPUT_VALUE == Py_file_input, "Py_file_input differs");
+#endif
+
+#define PY_API(X)                                                                          \
+    X(int, Py_IsInitialized, (void))                                                       \
+    X(void, Py_InitializeEx, (int))                                                        \
+    X(const char *, Py_GetVersion, (void))                                                 \
+    X(PyThreadState *, PyEval_SaveThread, (void))                                                   \
+    X(PyGILState_STATE, PyGILState_Ensure, (void))                                         \
+    X(void, PyGILState_Release, (PyGILState_STATE))                                        \
+    X(PyThreadState *, PyGILState_GetThisThreadState, (void))                                       \
+    X(void, Py_IncRef, (PyObject *))                                                       \
+    X(void, Py_DecRef, (PyObject *))                                                       \
+    X(PyObject *, PyImport_ImportModule, (const char *))                                   \
+    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                      \
+    X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                           \
+    X(PyObject *, PyObject_CallMethod, (PyObject *, const char *, const char *, ...))      \
+    X(PyObject *, PyObject_Str, (PyObject *))                                              \
+    X(int, PyObject_IsTrue, (PyObject *))                                                  \
+    X(PyObject *, Py_BuildValue, (const char *, ...))                                      \
+    X(PyObject *, PyTuple_New, (Py_ssize_t))                                               \
+    X(int, PyTuple_SetItem, (PyObject *, Py_ssize_t, PyObject *))                          \
+    X(PyObject *, PyTuple_GetItem, (PyObject *, Py_ssize_t))                               \
+    X(Py_ssize_t, PyList_Size, (PyObject *))                                               \
+    X(PyObject *, PyList_GetItem, (PyObject *, Py_ssize_t))                                \
+    X(int, PyList_SetSlice, (PyObject *, Py_ssize_t, Py_ssize_t, PyObject *))              \
+    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                                \
+    X(PyObject *, PyLong_FromLong, (long))                                                 \
+    X(long, PyLong_AsLong, (PyObject *))                                                   \
+    X(PyObject *, PyFloat_FromDouble, (double))                                            \
+    X(double, PyFloat_AsDouble, (PyObject *))                                              \
+    X(PyObject *, PyBool_FromLong, (long))                                                 \
+    X(PyObject *, PyUnicode_FromString, (const char *))                                    \
+    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *))                   \
+    X(PyObject *, PyBytes_FromStringAndSize, (const char *, Py_ssize_t))                   \
+    X(int, PyBytes_AsStringAndSize, (PyObject *, char **, Py_ssize_t *))                   \
+    X(PyObject *, PyErr_Occurred, (void))                                                  \
+    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                          \
+    X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))             \
+    X(void, PyErr_Clear, (void))                                                           \
+    X(PyObject *, PyDict_New, (void))                                                      \
+    X(int, PyDict_SetItemString, (PyObject *, const char *, PyObject *))                   \
+    X(PyObject *, PyDict_GetItemString, (PyObject *, const char *))                        \
+    X(PyObject *, PyEval_GetBuiltins, (void))                                              \
+    X(PyObject *, Py_CompileString, (const char *, const char *, int))                     \
+    X(PyObject *, PyEval_EvalCode, (PyObject *, PyObject *, PyObject *))
+
+#ifdef CHECK_AGAINST_PYTHON_H
+PY_API(PY_CHECK)
+#endif
+
+static struct {
+#define PY_FIELD(ret, name, args) ret(*name) args;
+    PY_API(PY_FIELD)
+#undef PY_FIELD
+} py;
+
+static pthread_once_t python_once = PTHREAD_ONCE_INIT;
+static int python_ready;      /* every function above resolved, interpreter running */
+static char python_failure[2048]; /* why not, for the host's logger */
+
+static void set_failure(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(python_failure, sizeof python_failure, fmt, ap);
+    va_end(ap);
+}
+
+/* Resolve every function from `handle`; 0 (and the failure set) if one is missing. */
+static int resolve(void *handle, const char *where)
+{
+#define PY_RESOLVE(ret, name, args)                                                         \
+    *(void **)(&py.name) = dlsym(handle, #name);                                           \
+    if (py.name == NULL) {                                                                 \
+        set_failure("%s has no %s: it is not a CPython >= 3.11 library", where, #name);    \
+        return 0;                                                                          \
+    }
+    PY_API(PY_RESOLVE)
+#undef PY_RESOLVE
+    return 1;
+}
+
+/* Set $PYTHONHOME to the installation of the loaded Python library: the first folder at or
+ * above the library's that holds lib/pythonX.Y/os.py. 1 if set. */
+static int set_python_home(void)
+{
+    Dl_info info;
+    const char *version = py.Py_GetVersion(); /* "3.12.1 (main, ...": valid before start-up */
+    char minor[16] = "";
+    if (dladdr(*(void **)&py.Py_IsInitialized, &info) == 0 || info.dli_fname == NULL ||
+        version == NULL || sscanf(version, "3.%15[0-9]", minor) != 1)
+        return 0;
+    char folder[4096], probe[4200];
+    snprintf(folder, sizeof folder, "%s", info.dli_fname);
+    for (int up = 0; up < 4; up++) {
+        char *slash = strrchr(folder, '/');
+        if (slash == NULL || slash == folder)
+            return 0;
+        *slash = '\0';
+        snprintf(probe, sizeof probe, "%s/lib/python3.%s/os.py", folder, minor);
+        if (access(probe, R_OK) == 0)
+            return setenv("PYTHONHOME", folder, 1) == 0;
+    }
+    return 0;
+}
+
+static void start_python(void)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) {
+        /* a Python in the process already: the host's (or another FMU's) */
+        if (!resolve(RTLD_DEFAULT, "the process's Python"))
+            return;
+    } else {
+        const char *env = getenv(LIBPYTHON_ENV);
+        const char *candidates[2];
+        int n = 0;
+        if (env != NULL && env[0] != '\0') {
+            candidates[n++] = env;
+        } else {
+            if (LIBPYTHON_PATH[0] != '\0')
+                candidates[n++] = LIBPYTHON_PATH;
+            candidates[n++] = LIBPYTHON_SONAME;
+        }
+        char tried[1500] = "";
+        size_t used = 0;
+        void *handle = NULL;
+        const char *chosen = NULL;
+        for (int i = 0; i < n && handle == NULL; i++) {
+            handle = dlopen(candidates[i], RTLD_NOW | RTLD_GLOBAL);
+            if (handle != NULL) {
+                chosen = candidates[i];
+                break;
+            }
+            const char *why = dlerror();
+            int w = snprintf(tried + used, sizeof tried - used, "%s%s (%s)", i ? "; " : "",
+                             candidates[i], why ? why : "not loadable");
+            if (w > 0 && (size_t)w < sizeof tried - used)
+                used += (size_t)w;
+        }
+        if (handle == NULL) {
+            set_failure("cannot load a Python library (CPython >= 3.11, shared) to run this "
+                        "FMU: tried %s. Install one or set " LIBPYTHON_ENV " to its path",
+                        tried);
+            return;
+        }
+        if (!resolve(handle, chosen))
+            return; /* the handle stays: unloading a half-checked libpython gains nothing */
+    }
+    if (!py.Py_IsInitialized()) {
+        /* Python finds its standard library from the program's name on $PATH, which in a
+         * non-Python host may be another Python entirely: point it at the library's own
+         * installation for the start-up unless the user chose a home */
+        int set_home = getenv("PYTHONHOME") == NULL && set_python_home();
+        py.Py_InitializeEx(0); /* no signal handlers: the host owns them */
+        if (set_home)
+            unsetenv("PYTHONHOME");
+        if (!py.Py_IsInitialized()) {
+            set_failure("the Python interpreter failed to start");
+            return;
+        }
+        py.PyEval_SaveThread(); /* release the GIL; every call takes it back */
+    }
+    python_ready = 1;
+}
+
+/* --- per thread: a thread state for threads Python does not know ----------------------- */
+
+static __thread int thread_known;
+
+static PyGILState_STATE take_gil(void)
+{
+    if (!thread_known) {
+        thread_known = 1;
+        if (py.PyGILState_GetThisThreadState() == NULL) {
+            py.PyGILState_Ensure(); /* this thread's state, kept: never released */
+            py.PyEval_SaveThread();
+        }
+    }
+    return py.PyGILState_Ensure();
+}
+
+/* --- instances -------------------------------------------------------------------------- */
+
+typedef struct {
+    PyObject *slave;      /* the Python slave */
+    PyObject *log_queue;  /* its list of (status, category, message) to forward */
+    PyObject *strings;    /* the str objects whose UTF-8 the last fmi2GetString returned */
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment environment;
+    char *name;
+} Instance;
+
+/* Send one message to the host, '%' doubled: FMI loggers take the message as a format. */
+static void send(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, const char *name,
+                 fmi2Status status, const char *category, const char *text)
+{
+    if (logger == NULL)
+        return;
+    size_t n = strlen(text), extra = 0;
+    for (size_t i = 0; i < n; i++)
+        extra += text[i] == '%';
+    char *escaped = malloc(n + extra + 1);
+    if (escaped == NULL) {
+        logger(env, name, status, category, "(message lost: out of memory)");
+        return;
+    }
+    size_t j = 0;
+    for (size_t i = 0; i < n; i++) {
+        escaped[j++] = text[i];
+        if (text[i] == '%')
+            escaped[j++] = '%';
+    }
+    escaped[j] = '\0';
+    logger(env, name, status, category, escaped);
+    free(escaped);
+}
+
+/* Forward what the slave queued (with the GIL held); the queue is left empty. */
+static void drain(Instance *in)
+{
+    Py_ssize_t n = py.PyList_Size(in->log_queue);
+    if (n <= 0) {
+        if (n < 0)
+            py.PyErr_Clear();
+        return;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *item = py.PyList_GetItem(in->log_queue, i); /* borrowed */
+        PyObject *status = item ? py.PyTuple_GetItem(item, 0) : NULL;
+        PyObject *category = item ? py.PyTuple_GetItem(item, 1) : NULL;
+        PyObject *message = item ? py.PyTuple_GetItem(item, 2) : NULL;
+        const char *cat = category ? py.PyUnicode_AsUTF8AndSize(category, NULL) : NULL;
+        const char *text = message ? py.PyUnicode_AsUTF8AndSize(message, NULL) : NULL;
+        long level = status ? py.PyLong_AsLong(status) : -1;
+        if (cat == NULL || text == NULL || level < fmi2OK || level > fmi2Pending) {
+            py.PyErr_Clear();
+            send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+                 "(a log message of the FMU's Python slave was not a (status, category, "
+                 "message) tuple)");
+            continue;
+        }
+        send(in->logger, in->environment, in->name, (fmi2Status)level, cat, text);
+    }
+    if (py.PyList_SetSlice(in->log_queue, 0, n, NULL) != 0)
+        py.PyErr_Clear();
+}
+
+/* The pending Python exception as "Type: message"; clears it. Caller frees the result. */
+static char *take_exception(void)
+{
+    PyObject *type = NULL, *value = NULL, *trace = NULL;
+    py.PyErr_Fetch(&type, &value, &trace);
+    py.PyErr_NormalizeException(&type, &value, &trace);
+    const char *kind = "exception", *text = "";
+    PyObject *name = type ? py.PyObject_GetAttrString(type, "__name__") : NULL;
+    PyObject *str = value ? py.PyObject_Str(value) : NULL;
+    if (name != NULL)
+        kind = py.PyUnicode_AsUTF8AndSize(name, NULL);
+    if (str != NULL)
+        text = py.PyUnicode_AsUTF8AndSize(str, NULL);
+    if (kind == NULL || text == NULL) {
+        py.PyErr_Clear();
+        kind = kind ? kind : "exception";
+        text = text ? text : "(message not readable)";
+    }
+    size_t size = strlen(kind) + strlen(text) + 3;
+    char *out = malloc(size);
+    if (out != NULL)
+        snprintf(out, size, "%s: %s", kind, text);
+    if (name)
+        py.Py_DecRef(name);
+    if (str)
+        py.Py_DecRef(str);
+    if (type)
+        py.Py_DecRef(type);
+    if (value)
+        py.Py_DecRef(value);
+    if (trace)
+        py.Py_DecRef(trace);
+    return out;
+}
+
+/* Log the pending exception of `call` as an error of the instance; returns `status`. */
+static fmi2Status failed(Instance *in, const char *call, fmi2Status status)
+{
+    char *what = take_exception();
+    char line[4096];
+    snprintf(line, sizeof line, "%s: %s: %s", in->name, call,
+             what ? what : "Python exception (out of memory formatting it)");
+    free(what);
+    drain(in);
+    send(in->logger, in->environment, in->name, status,
+         status == fmi2Fatal ? FATAL_CATEGORY : ERROR_CATEGORY, line);
+    return status;
+}
+
+/* A status returned by the slave: an int from fmi2OK to fmi2Fatal. */
+static fmi2Status status_of(Instance *in, const char *call, PyObject *result)
+{
+    if (result == NULL)
+        return failed(in, call, fmi2Error);
+    long value = py.PyLong_AsLong(result);
+    py.Py_DecRef(result);
+    if (value == -1 && py.PyErr_Occurred())
+        return failed(in, call, fmi2Error);
+    drain(in);
+    if (value < fmi2OK || value > fmi2Fatal) {
+        char line[256];
+        snprintf(line, sizeof line, "%s: %s: the slave returned %ld, not an FMI status",
+                 in->name, call, value);
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY, line);
+        return fmi2Error;
+    }
+    return (fmi2Status)value;
+}
+
+/* Refuse a call on NULL or before Python runs; else take the GIL. */
+#define ENTER(call)                                                                        \
+    Instance *in = (Instance *)c;                                                          \
+    if (in == NULL || !python_ready)                                                       \
+        return fmi2Error;                                                                  \
+    if (!py.Py_IsInitialized()) {                                                          \
+        send(in->logger, in->environment, in->name, fmi2Fatal, FATAL_CATEGORY,             \
+             call ": the Python interpreter has been finalised by the host");              \
+        return fmi2Fatal;                                                                  \
+    }                                                                                      \
+    PyGILState_STATE gil = take_gil()
+
+#define LEAVE(status)                                                                      \
+    do {                                                                                   \
+        fmi2Status _s = (status);                                                          \
+        py.PyGILState_Release(gil);                                                        \
+        return _s;                                                                         \
+    } while (0)
+
+/* "file:///a/b%20c" or "file:/a/b" -> "/a/b c"; NULL if not a local file URI. */
+static char *uri_to_path(const char *uri)
+{
+    const char *p;
+    if (uri == NULL)
+        return NULL;
+    if (strncmp(uri, "file://localhost/", 17) == 0)
+        p = uri + 16;
+    else if (strncmp(uri, "file:///", 8) == 0)
+        p = uri + 7;
+    else if (strncmp(uri, "file:/", 6) == 0)
+        p = uri + 5;
+    else
+        return NULL;
+    char *out = malloc(strlen(p) + 1);
+    if (out == NULL)
+        return NULL;
+    size_t j = 0;
+    for (size_t i = 0; p[i] != '\0'; i++) {
+        unsigned int byte;
+        if (p[i] == '%' && p[i + 1] && p[i + 2] && sscanf(p + i + 1, "%2x", &byte) == 1) {
+            out[j++] = (char)byte;
+            i += 2;
+        } else {
+            out[j++] = p[i];
+        }
+    }
+    while (j > 1 && out[j - 1] == '/')
+        j--;
+    out[j] = '\0';
+    return out;
+}
+
+static void free_instance(Instance *in)
+{
+    if (in == NULL)
+        return;
+    free(in->name);
+    free(in);
+}
+
+/* Run resources/sma_cosim_entry.py and call its instantiate(): a new reference, or NULL with
+ * a Python exception pending or (no exception) the reason written to `why`. */
+static PyObject *create_slave(const char *resources, fmi2String guid, fmi2String name,
+                              fmi2Boolean visible, fmi2Boolean logging_on, char *why,
+                              size_t why_size)
+{
+    size_t size = strlen(resources) + sizeof "/" ENTRY_FILE;
+    char *path = malloc(size);
+    if (path == NULL) {
+        snprintf(why, why_size, "out of memory");
+        return NULL;
+    }
+    snprintf(path, size, "%s/" ENTRY_FILE, resources);
+    FILE *file = fopen(path, "rb");
+    if (file == NULL) {
+        snprintf(why, why_size, "cannot read %s: %s", path, strerror(errno));
+        free(path);
+        return NULL;
+    }
+    char *source = NULL;
+    PyObject *result = NULL, *code = NULL, *globals = NULL, *done = NULL;
+    long length = fseek(file, 0, SEEK_END) == 0 ? ftell(file) : -1;
+    if (length >= 0 && fseek(file, 0, SEEK_SET) == 0 &&
+        (source = malloc((size_t)length + 1)) != NULL &&
+        fread(source, 1, (size_t)length, file) == (size_t)length) {
+        source[length] = '\0';
+        code = py.Py_CompileString(source, path, PY_FILE_INPUT_VALUE);
+    } else {
+        snprintf(why, why_size, "cannot read %s", path);
+    }
+    fclose(file);
+    free(source);
+    if (code != NULL && (globals = py.PyDict_New()) != NULL &&
+        py.PyDict_SetItemString(globals, "__builtins__", py.PyEval_GetBuiltins()) == 0)
+        done = py.PyEval_EvalCode(code, globals, globals);
+    if (done != NULL) {
+        PyObject *instantiate = py.PyDict_GetItemString(globals, "instantiate"); /* borrowed */
+        if (instantiate == NULL) {
+            snprintf(why, why_size, "%s defines no instantiate()", path);
+        } else {
+            PyObject *args = py.Py_BuildValue("(sssii)", resources, guid ? guid : "", name,
+                                              (int)visible, (int)logging_on);
+            if (args != NULL) {
+                result = py.PyObject_CallObject(instantiate, args);
+                py.Py_DecRef(args);
+            }
+        }
+        py.Py_DecRef(done);
+    }
+    if (globals)
+        py.Py_DecRef(globals);
+    if (code)
+        py.Py_DecRef(code);
+    free(path);
+    return result;
+}
+
+/* --- the FMI 2.0 co-simulation interface ---------------------------------------------------- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn)
+{
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    const char *name = instanceName ? instanceName : "";
+    char line[4096];
+    if (fmuType != fmi2CoSimulation) {
+        send(logger, env, name, fmi2Fatal, FATAL_CATEGORY,
+             "fmi2Instantiate: this FMU supports co-simulation only (fmuType fmi2CoSimulation)");
+        return NULL;
+    }
+    char *resources = uri_to_path(fmuResourceLocation);
+    if (resources == NULL) {
+        snprintf(line, sizeof line,
+                 "fmi2Instantiate: resource location %s is not a file URI (file:///...)",
+                 fmuResourceLocation ? fmuResourceLocation : "(null)");
+        send(logger, env, name, fmi2Fatal, FATAL_CATEGORY, line);
+        return NULL;
+    }
+    pthread_once(&python_once, start_python);
+    if (!python_ready) {
+        snprintf(line, sizeof line, "fmi2Instantiate: %s", python_failure);
+        send(logger, env, name, fmi2Fatal, FATAL_CATEGORY, line);
+        fprintf(stderr, "FMU instance %s: %s\n", name, line);
+        free(resources);
+        return NULL;
+    }
+    Instance *in = calloc(1, sizeof *in);
+    if (in == NULL || (in->name = strdup(name)) == NULL) {
+        free(in);
+        free(resources);
+        send(logger, env, name, fmi2Fatal, FATAL_CATEGORY, "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    in->logger = logger;
+    in->environment = env;
+    PyGILState_STATE gil = take_gil();
+    char why[1024] = "";
+    in->slave = create_slave(resources, fmuGUID, name, visible, loggingOn, why, sizeof why);
+    if (in->slave != NULL)
+        in->log_queue = py.PyObject_GetAttrString(in->slave, "log_queue");
+    if (in->slave == NULL || in->log_queue == NULL) {
+        char *what = py.PyErr_Occurred() ? take_exception() : NULL;
+        snprintf(line, sizeof line, "fmi2Instantiate: the Python slave in %s cannot be made: %s",
+                 resources, what ? what : why[0] ? why : "(unknown error)");
+        free(what);
+        if (in->slave)
+            py.Py_DecRef(in->slave);
+        py.PyGILState_Release(gil);
+        send(logger, env, name, fmi2Fatal, FATAL_CATEGORY, line);
+        free_instance(in);
+        free(resources);
+        return NULL;
+    }
+    drain(in);
+    py.PyGILState_Release(gil);
+    free(resources);
+    return in;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Instance *in = (Instance *)c;
+    if (in == NULL)
+        return;
+    if (python_ready && py.Py_IsInitialized()) {
+        PyGILState_STATE gil = take_gil();
+        PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_free_instance", NULL);
+        if (r == NULL)
+            failed(in, "fmi2FreeInstance", fmi2Error);
+        else
+            py.Py_DecRef(r);
+        drain(in);
+        py.Py_DecRef(in->log_queue);
+        py.Py_DecRef(in->slave);
+        if (in->strings)
+            py.Py_DecRef(in->strings);
+        py.PyGILState_Release(gil);
+    }
+    free_instance(in);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
+                               const fmi2String categories[])
+{
+    ENTER("fmi2SetDebugLogging");
+    if (n > 0 && categories == NULL)
+        LEAVE(fmi2Error);
+    PyObject *names = py.PyTuple_New((Py_ssize_t)n);
+    for (size_t i = 0; names != NULL && i < n; i++) {
+        PyObject *s = py.PyUnicode_FromString(categories[i] ? categories[i] : "");
+        if (s == NULL || py.PyTuple_SetItem(names, (Py_ssize_t)i, s) != 0) {
+            py.Py_DecRef(names);
+            names = NULL;
+        }
+    }
+    if (names == NULL)
+        LEAVE(failed(in, "fmi2SetDebugLogging", fmi2Error));
+    PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_set_debug_logging", "(iO)",
+                                         (int)loggingOn, names);
+    py.Py_DecRef(names);
+    LEAVE(status_of(in, "fmi2SetDebugLogging", r));
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    ENTER("fmi2SetupExperiment");
+    PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_setup_experiment", "(iddid)",
+                                         (int)toleranceDefined, tolerance, startTime,
+                                         (int)stopTimeDefined, stopTime);
+    LEAVE(status_of(in, "fmi2SetupExperiment", r));
+}
+
+#define SIMPLE_CALL(fmi_name, method)                                                       \
+    fmi2Status fmi_name(fmi2Component c)                                                   \
+    {                                                                                      \
+        ENTER(#fmi_name);                                                                  \
+        PyObject *r = py.PyObject_CallMethod(in->slave, method, NULL);                     \
+        LEAVE(status_of(in, #fmi_name, r));                                                \
+    }
+
+SIMPLE_CALL(fmi2EnterInitializationMode, "fmi2_enter_initialization_mode")
+SIMPLE_CALL(fmi2ExitInitializationMode, "fmi2_exit_initialization_mode")
+SIMPLE_CALL(fmi2Terminate, "fmi2_terminate")
+SIMPLE_CALL(fmi2Reset, "fmi2_reset")
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePrior)
+{
+    ENTER("fmi2DoStep");
+    PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_do_step", "(ddi)", t, h,
+                                         (int)noSetFMUStatePrior);
+    LEAVE(status_of(in, "fmi2DoStep", r));
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    ENTER("fmi2CancelStep");
+    send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+         "fmi2CancelStep: steps are synchronous here; there is no step to cancel");
+    LEAVE(fmi2Error);
+}
+
+/* A tuple of value references; NULL with an exception set on failure. */
+static PyObject *references(const fmi2ValueReference vr[], size_t n)
+{
+    PyObject *t = py.PyTuple_New((Py_ssize_t)n);
+    for (size_t i = 0; t != NULL && i < n; i++) {
+        PyObject *v = py.PyLong_FromUnsignedLong(vr[i]);
+        if (v == NULL || py.PyTuple_SetItem(t, (Py_ssize_t)i, v) != 0) {
+            py.Py_DecRef(t);
+            t = NULL;
+        }
+    }
+    return t;
+}
+
+enum kind { REAL, INTEGER, BOOLEAN, STRING };
+static const char *const GETTERS[] = {"fmi2_get_real", "fmi2_get_integer", "fmi2_get_boolean",
+                                      "fmi2_get_string"};
+static const char *const SETTERS[] = {"fmi2_set_real", "fmi2_set_integer", "fmi2_set_boolean",
+                                      "fmi2_set_string"};
+
+/* Call the slave's getter; its result is a list of n values, or None after a logged error. */
+static fmi2Status get(Instance *in, const char *call, enum kind kind,
+                      const fmi2ValueReference vr[], size_t n, void *out)
+{
+    if (n == 0)
+        return fmi2OK;
+    if (vr == NULL || out == NULL) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "value reference or value array is NULL");
+        return fmi2Error;
+    }
+    PyObject *refs = references(vr, n);
+    if (refs == NULL)
+        return failed(in, call, fmi2Error);
+    PyObject *values = py.PyObject_CallMethod(in->slave, GETTERS[kind], "(O)", refs);
+    py.Py_DecRef(refs);
+    if (values == NULL)
+        return failed(in, call, fmi2Error);
+    Py_ssize_t got = py.PyList_Size(values);
+    if (got < 0) { /* None: the slave logged why */
+        py.PyErr_Clear();
+        py.Py_DecRef(values);
+        drain(in);
+        return fmi2Error;
+    }
+    if ((size_t)got != n) {
+        py.Py_DecRef(values);
+        drain(in);
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "the slave returned the wrong number of values");
+        return fmi2Error;
+    }
+    if (kind == STRING) {
+        if (in->strings)
+            py.Py_DecRef(in->strings); /* the previous call's strings may go now */
+        in->strings = values;
+        py.Py_IncRef(values);
+    }
+    for (size_t i = 0; i < n; i++) {
+        PyObject *item = py.PyList_GetItem(values, (Py_ssize_t)i); /* borrowed */
+        switch (kind) {
+        case REAL:
+            ((fmi2Real *)out)[i] = py.PyFloat_AsDouble(item);
+            break;
+        case INTEGER:
+            ((fmi2Integer *)out)[i] = (fmi2Integer)py.PyLong_AsLong(item);
+            break;
+        case BOOLEAN:
+            ((fmi2Boolean *)out)[i] = py.PyObject_IsTrue(item) > 0 ? fmi2True : fmi2False;
+            break;
+        case STRING:
+            ((fmi2String *)out)[i] = py.PyUnicode_AsUTF8AndSize(item, NULL);
+            break;
+        }
+        if (py.PyErr_Occurred()) {
+            py.Py_DecRef(values);
+            return failed(in, call, fmi2Error);
+        }
+    }
+    py.Py_DecRef(values);
+    drain(in);
+    return fmi2OK;
+}
+
+static fmi2Status set(Instance *in, const char *call, enum kind kind,
+                      const fmi2ValueReference vr[], size_t n, const void *values)
+{
+    if (n == 0)
+        return fmi2OK;
+    if (vr == NULL || values == NULL) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "value reference or value array is NULL");
+        return fmi2Error;
+    }
+    PyObject *refs = references(vr, n);
+    PyObject *items = refs ? py.PyTuple_New((Py_ssize_t)n) : NULL;
+    for (size_t i = 0; items != NULL && i < n; i++) {
+        PyObject *v = NULL;
+        switch (kind) {
+        case REAL:
+            v = py.PyFloat_FromDouble(((const fmi2Real *)values)[i]);
+            break;
+        case INTEGER:
+            v = py.PyLong_FromLong(((const fmi2Integer *)values)[i]);
+            break;
+        case BOOLEAN:
+            v = py.PyBool_FromLong(((const fmi2Boolean *)values)[i]);
+            break;
+        case STRING: {
+            const char *s = ((const fmi2String *)values)[i];
+            v = py.PyUnicode_FromString(s ? s : "");
+            break;
+        }
+        }
+        if (v == NULL || py.PyTuple_SetItem(items, (Py_ssize_t)i, v) != 0) {
+            py.Py_DecRef(items);
+            items = NULL;
+        }
+    }
+    if (items == NULL) {
+        if (refs)
+            py.Py_DecRef(refs);
+        return failed(in, call, fmi2Error);
+    }
+    PyObject *r = py.PyObject_CallMethod(in->slave, SETTERS[kind], "(OO)", refs, items);
+    py.Py_DecRef(refs);
+    py.Py_DecRef(items);
+    return status_of(in, call, r);
+}
+
+#define GETTER(fmi_name, type, kind)                                                        \
+    fmi2Status fmi_name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) \
+    {                                                                                      \
+        ENTER(#fmi_name);                                                                  \
+        LEAVE(get(in, #fmi_name, kind, vr, n, v));                                         \
+    }
+#define SETTER(fmi_name, type, kind)                                                        \
+    fmi2Status fmi_name(fmi2Component c, const fmi2ValueReference vr[], size_t n,          \
+                        const type v[])                                                    \
+    {                                                                                      \
+        ENTER(#fmi_name);                                                                  \
+        LEAVE(set(in, #fmi_name, kind, vr, n, v));                                         \
+    }
+
+GETTER(fmi2GetReal, fmi2Real, REAL)
+GETTER(fmi2GetInteger, fmi2Integer, INTEGER)
+GETTER(fmi2GetBoolean, fmi2Boolean, BOOLEAN)
+GETTER(fmi2GetString, fmi2String, STRING)
+SETTER(fmi2SetReal, fmi2Real, REAL)
+SETTER(fmi2SetInteger, fmi2Integer, INTEGER)
+SETTER(fmi2SetBoolean, fmi2Boolean, BOOLEAN)
+SETTER(fmi2SetString, fmi2String, STRING)
+
+/* --- FMU state: an fmi2FMUstate is a reference to the Python object the slave returned --- */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ENTER("fmi2GetFMUstate");
+    if (state == NULL)
+        LEAVE(fmi2Error);
+    PyObject *s = py.PyObject_CallMethod(in->slave, "fmi2_get_fmu_state", NULL);
+    if (s == NULL)
+        LEAVE(failed(in, "fmi2GetFMUstate", fmi2Error));
+    drain(in);
+    if (*state != NULL) /* reuse: the host hands back a state it had: replace it */
+        py.Py_DecRef((PyObject *)*state);
+    *state = s;
+    LEAVE(fmi2OK);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    ENTER("fmi2SetFMUstate");
+    if (state == NULL) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "fmi2SetFMUstate: the state is NULL");
+        LEAVE(fmi2Error);
+    }
+    PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_set_fmu_state", "(O)",
+                                         (PyObject *)state);
+    LEAVE(status_of(in, "fmi2SetFMUstate", r));
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ENTER("fmi2FreeFMUstate");
+    if (state != NULL && *state != NULL) {
+        py.Py_DecRef((PyObject *)*state);
+        *state = NULL;
+    }
+    LEAVE(fmi2OK);
+}
+
+/* The state's bytes as a new bytes object, or NULL after a logged error. */
+static PyObject *serialized(Instance *in, const char *call, fmi2FMUstate state)
+{
+    if (state == NULL) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "the state is NULL");
+        return NULL;
+    }
+    PyObject *b = py.PyObject_CallMethod(in->slave, "fmi2_serialize_fmu_state", "(O)",
+                                         (PyObject *)state);
+    if (b == NULL)
+        failed(in, call, fmi2Error);
+    else
+        drain(in);
+    return b;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    ENTER("fmi2SerializedFMUstateSize");
+    if (size == NULL) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "fmi2SerializedFMUstateSize: size is NULL");
+        LEAVE(fmi2Error);
+    }
+    PyObject *b = serialized(in, "fmi2SerializedFMUstateSize", state);
+    if (b == NULL)
+        LEAVE(fmi2Error);
+    char *data;
+    Py_ssize_t length;
+    int ok = py.PyBytes_AsStringAndSize(b, &data, &length) == 0;
+    py.Py_DecRef(b);
+    if (!ok)
+        LEAVE(failed(in, "fmi2SerializedFMUstateSize", fmi2Error));
+    *size = (size_t)length;
+    LEAVE(fmi2OK);
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
+                                 size_t size)
+{
+    ENTER("fmi2SerializeFMUstate");
+    PyObject *b = serialized(in, "fmi2SerializeFMUstate", state);
+    char *data;
+    Py_ssize_t length;
+    if (b == NULL)
+        LEAVE(fmi2Error);
+    if (py.PyBytes_AsStringAndSize(b, &data, &length) != 0) {
+        py.Py_DecRef(b);
+        LEAVE(failed(in, "fmi2SerializeFMUstate", fmi2Error));
+    }
+    if (bytes == NULL || (size_t)length > size) {
+        py.Py_DecRef(b);
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "fmi2SerializeFMUstate: the buffer is smaller than fmi2SerializedFMUstateSize");
+        LEAVE(fmi2Error);
+    }
+    memcpy(bytes, data, (size_t)length);
+    py.Py_DecRef(b);
+    LEAVE(fmi2OK);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                   fmi2FMUstate *state)
+{
+    ENTER("fmi2DeSerializeFMUstate");
+    if (state == NULL || (bytes == NULL && size > 0)) {
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY,
+             "fmi2DeSerializeFMUstate: NULL bytes or state");
+        LEAVE(fmi2Error);
+    }
+    PyObject *b = py.PyBytes_FromStringAndSize(bytes ? bytes : "", (Py_ssize_t)size);
+    if (b == NULL)
+        LEAVE(failed(in, "fmi2DeSerializeFMUstate", fmi2Error));
+    PyObject *s = py.PyObject_CallMethod(in->slave, "fmi2_deserialize_fmu_state", "(O)", b);
+    py.Py_DecRef(b);
+    if (s == NULL)
+        LEAVE(failed(in, "fmi2DeSerializeFMUstate", fmi2Error));
+    drain(in);
+    *state = s; /* an output: whatever *state held is not ours to release */
+    LEAVE(fmi2OK);
+}
+
+/* --- what these FMUs do not provide (capability flags false in the model description) --- */
+
+static fmi2Status unsupported(fmi2Component c, const char *call)
+{
+    Instance *in = (Instance *)c;
+    if (in != NULL) {
+        char line[256];
+        snprintf(line, sizeof line, "%s: not supported by this FMU", call);
+        send(in->logger, in->environment, in->name, fmi2Error, ERROR_CATEGORY, line);
+    }
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
+                                        size_t nu, const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real dv[], fmi2Real dz[])
+{
+    (void)u, (void)nu, (void)z, (void)nz, (void)dv, (void)dz;
+    return unsupported(c, "fmi2GetDirectionalDerivative");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t n, const fmi2Integer order[],
+                                       const fmi2Real v[])
+{
+    (void)vr, (void)n, (void)order, (void)v;
+    return unsupported(c, "fmi2SetRealInputDerivatives");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t n, const fmi2Integer order[], fmi2Real v[])
+{
+    (void)vr, (void)n, (void)order, (void)v;
+    return unsupported(c, "fmi2GetRealOutputDerivatives");
+}
+
+/* Steps finish inside fmi2DoStep, so no step is ever pending: fmi2DoStepStatus and
+ * fmi2PendingStatus are not available (fmi2Discard, as the standard says). */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s, (void)value;
+    return c == NULL ? fmi2Error : fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s != fmi2LastSuccessfulTime || value == NULL)
+        return c == NULL ? fmi2Error : fmi2Discard;
+    ENTER("fmi2GetRealStatus");
+    PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_last_successful_time", NULL);
+    if (r == NULL)
+        LEAVE(failed(in, "fmi2GetRealStatus", fmi2Error));
+    *value = py.PyFloat_AsDouble(r);
+    py.Py_DecRef(r);
+    if (py.PyErr_Occurred())
+        LEAVE(failed(in, "fmi2GetRealStatus", fmi2Error));
+    drain(in);
+    LEAVE(fmi2OK);
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s, (void)value;
+    return c == NULL ? fmi2Error : fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    if (s != fmi2Terminated || value == NULL)
+        return c == NULL ? fmi2Error : fmi2Discard;
+    *value = fmi2False; /* the slave never asks the master to stop */
+    return c == NULL ? fmi2Error : fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s, (void)value;
+    return c == NULL ? fmi2Error : fmi2Discard;
+}
