@@ -339,8 +339,9 @@ class Simulation:
         try:
             for comp in system.components:
                 units[comp.name] = self._instantiate(comp)
+            views = self._buffers(units)
             self._wire(units)
-            return self._loop(units, progress)
+            return self._loop(units, views, progress)
         finally:
             for unit in units.values():
                 unit.instance.close()
@@ -366,8 +367,6 @@ class Simulation:
         unit = _Unit(comp.name, instance, inputs, outputs)
         unit.input_vrs = (c_uint * len(inputs))(*[instance.vr(n) for n in inputs])
         unit.output_vrs = (c_uint * len(outputs))(*[instance.vr(n) for n in outputs])
-        unit.input_values = (c_double * len(inputs))()
-        unit.output_values = (c_double * len(outputs))()
         # fmpy's wrappers raise on a bad status before the FMU's message can be read: the
         # stepping loop calls the library's functions (argument types set by fmpy) directly
         dll = instance.slave.dll
@@ -378,6 +377,21 @@ class Simulation:
             dll.fmi2GetReal,
         )
         return unit
+
+    @staticmethod
+    def _buffers(units) -> tuple[np.ndarray, np.ndarray]:
+        """Every unit's output values in one C array and its input values in another, in
+        the order of the recorded columns: a row of the result is two array copies. The
+        returned numpy views share the arrays' memory."""
+        n_out = sum(len(u.outputs) for u in units.values())
+        n_in = sum(len(u.inputs) for u in units.values())
+        outs, ins = (c_double * max(n_out, 1))(), (c_double * max(n_in, 1))()
+        o = i = 0
+        for unit in units.values():
+            unit.output_values = (c_double * len(unit.outputs)).from_buffer(outs, 8 * o)
+            unit.input_values = (c_double * len(unit.inputs)).from_buffer(ins, 8 * i)
+            o, i = o + len(unit.outputs), i + len(unit.inputs)
+        return np.frombuffer(outs, count=n_out), np.frombuffer(ins, count=n_in)
 
     def _wire(self, units) -> None:
         for unit in units.values():
@@ -405,7 +419,7 @@ class Simulation:
             for i, value in unit.fixed:
                 unit.input_values[i] = value
 
-    def _loop(self, units, progress) -> pd.DataFrame:
+    def _loop(self, units, views, progress) -> pd.DataFrame:
         order = [units[n] for n in self.order]
         n_steps = round((self.stop - self.start) / self.step)
         if abs(n_steps * self.step - (self.stop - self.start)) > 1e-9 * max(1.0, self.stop):
@@ -416,12 +430,29 @@ class Simulation:
         columns = [f"{u.name}.{n}" for u in units.values() for n in u.outputs]
         columns += [f"{u.name}.{n}" for u in units.values() for n in u.inputs]
         table = np.empty((n_steps + 1, len(columns)))
+        outputs, inputs = views
+        split = len(outputs)
         for unit in units.values():
             self._read_outputs(unit, 0.0)
         self._fill_inputs(units.values())
-        self._store(table, 0, units.values())
+        table[0, :split], table[0, split:] = outputs, inputs
         h = self.step
         jacobi = self.algorithm == "jacobi"
+        # Gauss-Seidel's inner loop, unrolled per unit: its cost is most of the master's
+        plan = [
+            (
+                unit,
+                [
+                    (i, s[0].output_values, s[1], s[2], s[3])
+                    for i, s in enumerate(unit.sources)
+                    if s
+                ],
+                *(unit.set_real, unit.handle, unit.input_vrs, len(unit.inputs), unit.input_values),
+                *(unit.do_step, unit.get_real, unit.output_vrs, len(unit.outputs)),
+                unit.output_values,
+            )
+            for unit in order
+        ]
         started = _time.perf_counter()
         for k in range(n_steps):
             t = self.start + k * h
@@ -432,11 +463,29 @@ class Simulation:
                 for unit in order:
                     self._read_outputs(unit, t + h)
             else:
-                for unit in order:
-                    self._fill_inputs((unit,))
-                    self._do_step(unit, t, h)
-                    self._read_outputs(unit, t + h)
-            self._store(table, k + 1, units.values())
+                for (
+                    unit,
+                    links,
+                    set_real,
+                    c,
+                    in_vrs,
+                    n_in,
+                    ins,
+                    do_step,
+                    get_real,
+                    out_vrs,
+                    n_out,
+                    outs,
+                ) in plan:
+                    for i, src, index, factor, offset in links:
+                        ins[i] = factor * src[index] + offset
+                    if n_in and (status := set_real(c, in_vrs, n_in, ins)) > 1:
+                        self._fail(unit, "fmi2SetReal", status)
+                    if (status := do_step(c, t, h, 1)) > 1:
+                        self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
+                    if n_out and (status := get_real(c, out_vrs, n_out, outs)) > 1:
+                        self._fail(unit, f"fmi2GetReal at t = {t + h:.6g} s", status)
+            table[k + 1, :split], table[k + 1, split:] = outputs, inputs
             if progress is not None and (k % 1000 == 0 or k == n_steps - 1):
                 progress(k + 1, n_steps)
         elapsed = _time.perf_counter() - started
@@ -479,18 +528,6 @@ class Simulation:
         label = _STATUS.get(status, str(status))
         detail = unit.instance.log.last_error() or "the FMU logged no reason"
         raise MasterError(f"component {unit.name}: {call} returned {label}: {detail}")
-
-    @staticmethod
-    def _store(table, row, units) -> None:
-        col = 0
-        for unit in units:
-            n = len(unit.outputs)
-            table[row, col : col + n] = unit.output_values
-            col += n
-        for unit in units:
-            n = len(unit.inputs)
-            table[row, col : col + n] = unit.input_values
-            col += n
 
     def metadata(self, elapsed: float | None = None) -> dict:
         import platform

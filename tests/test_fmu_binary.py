@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 
 from harness import fmu_binary
 from harness.build import discover
@@ -315,26 +314,16 @@ def _raw_instance(fmu: Path, name: str, logging_on: bool):
     return md, dll, ctypes.c_void_p(component), messages, cleanup, keep
 
 
-def test_bad_parameter_is_fmi2error_from_exit_initialization_naming_the_variable(wire_fmu, capfd):
-    md = read_model_description(str(wire_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzip = extract(str(wire_fmu))
-    try:
-        slave = FMU2Slave(
-            guid=md.guid, unzipDirectory=unzip, modelIdentifier="SmaWire", instanceName="bad"
-        )
-        slave.instantiate(loggingOn=False)  # fmpy's own logger prints what the FMU sends
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        slave.setReal([vr["length"]], [-1.0])
-        with pytest.raises(FMICallException) as err:
-            slave.exitInitializationMode()
-        assert err.value.status == 3
-        slave.freeInstance()
-    finally:
-        shutil.rmtree(unzip, ignore_errors=True)
-    printed = capfd.readouterr().out
-    assert "parameter length = -1.0 mm" in printed and "allowed range" in printed, printed
+def test_bad_parameter_is_fmi2error_from_exit_initialization_naming_the_variable(wire_fmu):
+    # fmpy raises FMICallException(status 3) on the status alone; the harness adds the
+    # message the FMU logged (fmpy's own logger proxy is process-global, so its default
+    # printing is not reliable in a process with other fmpy hosts)
+    with SlaveInstance(wire_fmu, "bad") as fmu, pytest.raises(FmuCallError) as err:
+        fmu.initialize(length=-1.0)
+    assert err.value.call == "fmi2ExitInitializationMode"
+    assert isinstance(err.value.__cause__, FMICallException)
+    assert err.value.__cause__.status == 3
+    assert "parameter length = -1.0 mm: outside the allowed range (0, inf) mm" in str(err.value)
 
 
 def test_errors_reach_the_hosts_logger_with_debug_logging_off(wire_fmu):

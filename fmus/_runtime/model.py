@@ -51,7 +51,12 @@ class Model:
         self.set_state(snapshot)
 
 
+_ATOMS = (float, int, bool, str, type(None))
+
+
 def _copy(value: Any) -> Any:
+    if type(value) in _ATOMS:  # the common case first: a step's state is mostly floats
+        return value
     if isinstance(value, list | tuple):
         return [_copy(v) for v in value]
     if isinstance(value, dict):
@@ -61,6 +66,11 @@ def _copy(value: Any) -> Any:
 
 def all_finite(values: Mapping[str, float]) -> str | None:
     """The name of the first non-finite value, or None."""
+    try:  # one C loop: a sum of finite floats is finite unless it overflows
+        if math.isfinite(sum(values.values())):
+            return None
+    except TypeError:  # a string output: look at each
+        pass
     for name, value in values.items():
         if isinstance(value, float) and not math.isfinite(value):
             return name
