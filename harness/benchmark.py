@@ -1,39 +1,20 @@
-"""Benchmarks (figures, not tests): wall time of catalogue loops, and the master's cost per
-FMU step measured on a chain of trivial pass-through FMUs.
+"""Benchmarks (figures, not tests): wall time of catalogue loops, the cost per FMU step of the
+FMU binary and runtime on a ring of pass-through FMUs, and our master against libcosim on the
+same SSP.
 
-Two pass-through FMUs are measured: a plain pythonfmu slave (y = u), which is the cost of
-the master plus pythonfmu's binary, and the same through this project's runtime (variable
-table, input validation, rollback snapshot), which is what every project FMU pays.
+The pass-through FMU is the thinnest model of the project (a command map, y = f(u)), so its
+cost per step is what every FMU pays for the master's exchange (set inputs, doStep, get
+outputs, record), the binary's Python calls and the runtime's checks (input validation,
+rollback snapshot, finite outputs).
 """
 
 import tempfile
 import time
 from pathlib import Path
 
-from pythonfmu.builder import FmuBuilder
-
 from .master import run
 from .paths import DIST_SSP
 from .ssd import Component, Connection, Connector, System, to_xml
-
-_PLAIN = '''"""Trivial pass-through FMU for benchmarks: y = u."""
-from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-globals().setdefault("_instantiation_refs", []).append(globals())
-
-
-class PassThrough(Fmi2Slave):
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u = 0.0
-        self.y = 0.0
-        self.register_variable(Real("u", causality=Fmi2Causality.input))
-        self.register_variable(Real("y", causality=Fmi2Causality.output))
-
-    def do_step(self, current_time, step_size):
-        self.y = self.u
-        return True
-'''
 
 
 def _ring(
@@ -59,38 +40,36 @@ def _ring(
     return folder
 
 
-def _build_plain(out: Path) -> Path:
-    script = out / "PassThrough.py"
-    script.write_text(_PLAIN)
-    return FmuBuilder.build_FMU(script, dest=out / "plain")
-
-
 def passthrough_cost(count: int = 5, steps: int = 20000) -> dict[str, float]:
-    """Microseconds per FMU step (set inputs, doStep, get outputs, record) for each kind."""
+    """Microseconds per FMU step (set inputs, doStep, get outputs, record) on a ring of
+    `count` pass-through FMUs: the stepping loop alone, and with set-up."""
+    from fmus.controllers.slave import CommandMapSlave
+
     from .build import FmuSource, build_fmu
 
-    results = {}
     with tempfile.TemporaryDirectory(prefix="sma_cosim_bench_") as tmp:
         tmp = Path(tmp)
-        from fmus.controllers.slave import CommandMapSlave
+        fmu = build_fmu(FmuSource("CommandMap", "controllers", CommandMapSlave), tmp / "fmu")
+        folder = _ring(fmu, tmp / "ring", count, steps, ("input", "output"))
+        started = time.perf_counter()
+        result = run(folder)
+        wall = time.perf_counter() - started
+    return {
+        "stepping": 1e6 * result.attrs["wall_time_s"] / (steps * count),
+        "with set-up": 1e6 * wall / (steps * count),
+    }
 
-        fmus = {
-            "plain pythonfmu": _build_plain(tmp),
-            # the project's runtime: a command map is a static y = f(u), the thinnest model
-            "project runtime": build_fmu(
-                FmuSource("CommandMap", "controllers", CommandMapSlave), tmp / "runtime"
-            ),
-        }
-        ports = {"plain pythonfmu": ("u", "y"), "project runtime": ("input", "output")}
-        for label, fmu in fmus.items():
-            folder = _ring(fmu, tmp / label.replace(" ", "_"), count, steps, ports[label])
-            started = time.perf_counter()
-            result = run(folder)
-            wall = time.perf_counter() - started
-            inner = result.attrs["wall_time_s"]
-            results[label] = 1e6 * inner / (steps * count)
-            results[f"{label} (incl. set-up)"] = 1e6 * wall / (steps * count)
-    return results
+
+def libcosim_ratio(name: str = "strain_pi_ki55") -> tuple[float, float]:
+    """(our master's, libcosim's) wall time of stepping catalogue loop `name` through its
+    whole stop time, the same SSP in the same process, each with its own algorithm
+    (ours: Gauss-Seidel; libcosim: its fixed-step Jacobi-type algorithm)."""
+    from . import libcosim_run
+
+    ssp = DIST_SSP / f"{name}.ssp"
+    ours = run(ssp).attrs["wall_time_s"]
+    theirs = libcosim_run.run(ssp).attrs["wall_time_s"]
+    return ours, theirs
 
 
 def loop_times(names: list[str]) -> list[tuple[str, float, float, int]]:

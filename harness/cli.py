@@ -277,7 +277,13 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     if not args.skip_passthrough:
         print()
         for label, cost in benchmark.passthrough_cost(args.chain, args.steps).items():
-            print(f"pass-through, {label:34s} {cost:6.1f} us per FMU step")
+            print(f"pass-through FMU, {label:12s} {cost:6.1f} us per FMU step")
+    if not args.skip_libcosim:
+        ours, theirs = benchmark.libcosim_ratio(args.libcosim_loop)
+        print(
+            f"{args.libcosim_loop} stepping: this master {ours:.2f} s, libcosim {theirs:.2f} s "
+            f"(libcosim / ours = {theirs / ours:.2f})"
+        )
     return 0
 
 
@@ -343,6 +349,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--chain", type=int, default=5, help="pass-through FMUs in the ring")
     p.add_argument("--steps", type=int, default=20000, help="pass-through steps")
     p.add_argument("--skip-passthrough", action="store_true")
+    p.add_argument("--skip-libcosim", action="store_true")
+    p.add_argument("--libcosim-loop", default="strain_pi_ki55", help="loop stepped by both masters")
     p.set_defaults(func=cmd_benchmark)
 
     p = sub.add_parser(
