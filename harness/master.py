@@ -36,8 +36,8 @@ from fmpy import read_model_description
 
 from fmus._runtime.units import UNITS
 
+from . import bounds, ssv
 from . import ssd as ssd_mod
-from . import ssv
 from .fmi_host import FmuCallError, SlaveInstance
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -158,9 +158,12 @@ def _coerce(value, var, where: str):
             number = float(value)
         except (TypeError, ValueError):
             raise MasterError(f"{where}: {value!r} is not an integer") from None
-        if number != int(number):
+        if not math.isfinite(number) or number != int(number):
             raise MasterError(f"{where}: {value!r} is not an integer")
-        return int(number)
+        try:  # issue 16: fmpy's setInteger would wrap it at 32 bits
+            return bounds.int32(int(value) if isinstance(value, int) else int(number), where)
+        except bounds.BoundError as exc:
+            raise MasterError(str(exc)) from None
     if var.type == "Boolean":
         if isinstance(value, str):
             if value.lower() not in ("true", "false", "1", "0"):
@@ -198,6 +201,10 @@ class Simulation:
             raise MasterError(f"step {self.step!r} s must be a positive number")
         if not (math.isfinite(self.stop) and self.stop > self.start):
             raise MasterError(f"stop time {self.stop!r} s must be after the start {self.start}")
+        try:  # issue 16: at least one step, at most bounds.MAX_STEPS, before any work
+            bounds.steps(self.start, self.stop, self.step)
+        except bounds.BoundError as exc:
+            raise MasterError(str(exc)) from None
         self.descriptions = {}
         self.fmu_paths = {}
         for comp in system.components:

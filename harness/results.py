@@ -2,6 +2,8 @@
 
 Numbers are written with 17 significant digits, so a CSV round-trips exactly and the same
 run gives byte-identical files; run-dependent figures (wall time) go to the JSON only.
+The pair is written atomically (`harness.atomic.write_pair`): the CSV first, the JSON last,
+carrying the CSV's sha256, which `read_csv` checks.
 """
 
 import json
@@ -9,17 +11,30 @@ from pathlib import Path
 
 import pandas as pd
 
+from .atomic import check_pair, write_pair
+
+
+def sidecar_of(path: Path | str) -> Path:
+    """The metadata file beside a results CSV: `run.csv` -> `run.json`."""
+    return Path(path).with_suffix(".json")
+
 
 def write_csv(result: pd.DataFrame, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    result.to_csv(path, index=False, float_format="%.17g", lineterminator="\n")
     meta = {k: v for k, v in result.attrs.items() if k != "wall_time_s"}
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    write_pair(
+        path,
+        sidecar_of(path),
+        lambda tmp: result.to_csv(tmp, index=False, float_format="%.17g", lineterminator="\n"),
+        meta,
+    )
 
 
 def read_csv(path: Path) -> pd.DataFrame:
     frame = pd.read_csv(path)
-    sidecar = Path(path).with_suffix(".json")
+    sidecar = sidecar_of(path)
     if sidecar.is_file():
-        frame.attrs.update(json.loads(sidecar.read_text()))
+        meta = json.loads(sidecar.read_text())
+        check_pair(path, meta, sidecar)
+        meta.pop("data_sha256", None)
+        frame.attrs.update(meta)
     return frame

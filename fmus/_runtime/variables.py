@@ -8,6 +8,9 @@ from typing import Any
 from .units import UNITS
 
 CAUSALITIES = ("parameter", "input", "output")
+
+#: fmi2Integer is a C int: values outside this range cannot reach an FMU unchanged.
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 TYPES = ("Real", "Integer", "Boolean", "String")
 
 
@@ -86,6 +89,8 @@ class Variable:
             return "not a finite number"
         if self.type == "Integer" and value != int(value):
             return "not an integer"
+        if self.type == "Integer" and not INT32_MIN <= value <= INT32_MAX:
+            return f"outside the 32-bit Integer range [{INT32_MIN}, {INT32_MAX}]"
         below = value <= self.min if self.min_open else value < self.min
         above = value >= self.max if self.max_open else value > self.max
         if below or above:

@@ -25,7 +25,8 @@ def _pi_variables(defaults) -> tuple[Variable, ...]:
         Variable("measurement", "input", "", f"Measured feedback, {LOOP_UNIT}", 0.0),
         _pi("Kp", "", f"Proportional gain, mA per unit error {LOOP_UNIT}", defaults),
         _pi("Ki", "", f"Integral gain, mA/s per unit error {LOOP_UNIT}", defaults),
-        _pi("sample_time", "s", "Controller sample time (own clock)", defaults, **POSITIVE),
+        # at least 10 us (100 kHz): a faster controller would make a second take hours
+        _pi("sample_time", "s", "Controller sample time (own clock)", defaults, min=1e-5),
         _pi(
             "positive_feedback", "1", "Error = measurement - command (resistance control)", defaults
         ),
@@ -180,7 +181,7 @@ NARMA_VARIABLES = (
     Variable("measurement", "input", "", f"Measured feedback y(k), {LOOP_UNIT}", 0.0),
     _narma("weights", "", "Weight file: a name in the FMU's narma_weights/ or an absolute path"),
     _narma("feedback", "", "Feedback variable the weights must be trained for"),
-    _narma("sample_time", "s", "Controller sample time (must equal the training's)", **POSITIVE),
+    _narma("sample_time", "s", "Controller sample time (must equal the training's)", min=1e-5),
     _narma("output_min", "mA", "Lower limit of the current command"),
     _narma("output_max", "mA", "Upper limit of the current command"),
     _narma("g_min", "1", "Least magnitude of g in the control law (normalised)", **POSITIVE),

@@ -60,7 +60,8 @@ DAQ_VARIABLES = (
     Variable("wire_displacement", "input", "mm", "True wire-end displacement (contraction)", 0.0),
     _daq("wire_length", "mm", "Wire length the per-length outputs refer to", **POSITIVE),
     _daq("shunt_resistance", "Ohm", "Current-sense shunt resistance", **POSITIVE),
-    _daq("sample_rate", "Hz", "Sampling rate of all channels", **POSITIVE),
+    # at most 100 kHz (1000x the thesis's card): a second would otherwise take hours
+    _daq("sample_rate", "Hz", "Sampling rate of all channels", min=0.0, min_open=True, max=1e5),
     _daq("adc_bits", "1", "ADC resolution", min=1, max=32),
     _daq("range_voltage", "V", "Input range (+-) of the wire-voltage channel", **POSITIVE),
     _daq("range_shunt", "V", "Input range (+-) of the shunt (current) channel", **POSITIVE),

@@ -1,0 +1,100 @@
+"""Checks of command-line values done before any work starts: a run or a sweep that would
+fail on a bad output path, name or value fails at once, in one line, with nothing written.
+
+Parameter names and values are checked against the FMUs' own variable tables (their model
+descriptions) through the master's own coercion, so the check and the run cannot disagree.
+"""
+
+import math
+import os
+from pathlib import Path
+
+from .cli import UsageError
+
+#: Figure formats matplotlib can write (its canvas's list, read without drawing anything).
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif")
+
+
+def _writable_folder(path: Path, option: str) -> None:
+    """The nearest existing ancestor of `path` must be a folder this process may write in."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"{option} {path}: {parent} is not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise UsageError(f"{option} {path}: {parent} is not writable")
+            return
+
+
+def output_csv(text: str, option: str = "--out") -> Path:
+    """A results CSV, whose JSON sidecar goes beside it (`run.csv` + `run.json`)."""
+    from .results import sidecar_of
+
+    path = Path(text)
+    if path.suffix.lower() != ".csv":
+        raise UsageError(
+            f"{option} {text}: a results file must end in .csv "
+            "(its metadata is written beside it with the suffix .json)"
+        )
+    for target in (path, sidecar_of(path)):
+        if target.is_dir():
+            raise UsageError(f"{option} {text}: {target} is a folder")
+    _writable_folder(path, option)
+    return path
+
+
+def output_image(text: str, option: str = "--plot") -> Path:
+    path = Path(text)
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise UsageError(
+            f"{option} {text}: unknown figure format {path.suffix or '(none)'!r}; "
+            f"use one of {', '.join(IMAGE_SUFFIXES)}"
+        )
+    if path.is_dir():
+        raise UsageError(f"{option} {text}: is a folder")
+    _writable_folder(path, option)
+    return path
+
+
+def output_folder(text: str, option: str = "--out") -> Path:
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {text}: is a file, not a folder")
+    _writable_folder(path / "x", option)
+    return path
+
+
+def positive(value: float | None, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise UsageError(f"{option} {value!r}: must be a finite number > 0")
+
+
+def plan(ssp: Path, *, ssv_files=(), sets=(), stop=None, step=None, algorithm=None, order=None):
+    """Open the SSP and check everything a run decides before its first FMU call: the
+    system, parameter sets, `--set` names and values, the time grid. Returns the checked
+    `Simulation` (its package open: the caller closes it)."""
+    from .master import MasterError, Simulation, open_package
+
+    package = open_package(ssp)
+    try:
+        return Simulation(package, ssv_files, sets, algorithm, order, step, stop)
+    except MasterError as exc:
+        package.close()
+        if str(exc).startswith("--set"):
+            raise UsageError(str(exc)) from None
+        raise
+    except BaseException:
+        package.close()
+        raise
+
+
+def sweep_values(simulation, columns: dict[str, list], source: str) -> None:
+    """Every swept name must be a parameter (or input) of a component of the system and
+    every value one its variable accepts; `source` names the option or file at fault."""
+    for name, values in columns.items():
+        component, _, variable = name.partition(".")
+        for value in values:
+            try:
+                simulation._set_parameter({}, component, variable, value, f"{source} {name}")
+            except Exception as exc:
+                raise UsageError(" ".join(str(exc).split())) from None
