@@ -36,9 +36,9 @@ def test_one_huge_doStep_is_refused_with_the_reason_and_the_instance_stays_usabl
 def test_a_sample_rate_no_run_could_finish_fails_initialisation_naming_it(
     fmu_dir, fmu, name, value
 ):
-    with SlaveInstance(fmu_dir / f"{fmu}.fmu", "fast") as instance:
-        with pytest.raises(FmuCallError, match=f"parameter {name} = .*outside the allowed range"):
-            instance.initialize(**{name: value})
+    refused = pytest.raises(FmuCallError, match=f"parameter {name} = .*outside the allowed range")
+    with SlaveInstance(fmu_dir / f"{fmu}.fmu", "fast") as instance, refused:
+        instance.initialize(**{name: value})
 
 
 def test_the_time_grid_is_checked_before_a_run():
