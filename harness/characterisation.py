@@ -7,6 +7,7 @@ fits. The plant is quasi-static on this ramp (0.22 mA/s is far below its rate li
 0.1 s communication step resolves the curves to 0.022 mA.
 """
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +18,8 @@ from fmpy.util import write_csv
 from fmus.controllers.command_map import STRAIN_TO_RESISTANCE as _MAP_STRAIN_TO_RESISTANCE
 from fmus.controllers.pi import INVERSE_POWER as _PI_INVERSE_POWER
 
+from .atomic import replacing
+from .bounds import MAX_STEPS
 from .fmi_host import rearm_logger_proxy
 from .fmu_log import FmuLog
 
@@ -124,8 +127,35 @@ def summary(result: np.ndarray) -> dict[str, float]:
 
 
 def write_results(result: np.ndarray, csv_path: Path) -> None:
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    write_csv(str(csv_path), result)
+    with replacing(csv_path) as tmp:
+        write_csv(str(tmp), result)
+
+
+def write_all(result: np.ndarray, csv_path: Path, png_path: Path, title: str) -> None:
+    """CSV and PNG, both rendered to temporary files first and put in place only when both
+    succeeded: a failure leaves the previous pair as it was."""
+    with replacing(csv_path) as csv_tmp, replacing(png_path) as png_tmp:
+        write_results(result, csv_tmp)
+        plot(result, png_tmp, title)
+
+
+def check_ramp(peak_mA: float, rate: float = RAMP_RATE_MA_PER_S, step: float = 0.1) -> None:
+    """Refuse, before any work, a ramp with no sample or more steps than a run may take."""
+    if not (math.isfinite(peak_mA) and peak_mA > 0.0):
+        raise ValueError(f"--peak-mA {peak_mA!r}: must be a finite current > 0 mA")
+    if not (math.isfinite(step) and step > 0.0):
+        raise ValueError(f"--step {step!r}: must be a finite number > 0 s")
+    duration = 2.0 * peak_mA / rate
+    if duration < step:
+        raise ValueError(
+            f"--peak-mA {peak_mA:g}: the ramp lasts {duration:g} s, less than one --step of "
+            f"{step:g} s"
+        )
+    if duration / step > MAX_STEPS:
+        raise ValueError(
+            f"--peak-mA {peak_mA:g} with --step {step:g} s is {duration / step:.3g} steps; "
+            f"a run takes at most {MAX_STEPS}"
+        )
 
 
 def plot(result: np.ndarray, png_path: Path, title: str) -> None:
@@ -181,6 +211,8 @@ def plot(result: np.ndarray, png_path: Path, title: str) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.suptitle(title)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
+    try:
+        with replacing(png_path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)

@@ -102,8 +102,11 @@ def _repacked_if_stale(name: str) -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
+    from .cli_checks import output_csv, output_image
     from .master import run
 
+    out = output_csv(args.out) if args.out else None  # bad paths fail before the run
+    png = output_image(args.plot) if args.plot else None
     ssp = _ssp_path(args.ssp)
     order = [s.strip() for s in args.order.split(",")] if args.order else None
     record = [s.strip() for s in args.record.split(",")] if args.record else None
@@ -123,16 +126,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{meta['stop'] - meta['start']:g} s simulated in {meta['wall_time_s']:.2f} s, "
         f"order {' -> '.join(meta['order'])}"
     )
-    if args.out:
-        from .results import write_csv
+    if out is not None:
+        from .results import sidecar_of, write_csv
 
-        write_csv(result, Path(args.out))
-        print(f"wrote {args.out} (+ {Path(args.out).with_suffix('.json').name})")
-    if args.plot:
+        write_csv(result, out)
+        print(f"wrote {out} (+ {sidecar_of(out).name})")
+    if png is not None:
         from .plotting import plot_run
 
-        plot_run(result, Path(args.plot))
-        print(f"wrote {args.plot}")
+        plot_run(result, png)
+        print(f"wrote {png}")
     if args.metrics:
         print(metrics_mod.format_table(metrics_mod.loop_metrics(result)))
     return 0
@@ -152,7 +155,13 @@ def cmd_characterise(args: argparse.Namespace) -> int:
     from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, LOAD_CASES_KG
 
     from . import characterisation as ch
+    from .cli_checks import output_folder
 
+    try:
+        ch.check_ramp(args.peak_mA, step=args.step)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    out = output_folder(args.out)
     parameters: dict[str, float] = {}
     if args.load == "spring":
         parameters.update(BIAS_SPRING)
@@ -163,14 +172,12 @@ def cmd_characterise(args: argparse.Namespace) -> int:
         parameters[name] = value
     fmu = _wire_fmu(args.fmu)
     result = ch.run_ramp(fmu, parameters, peak_mA=args.peak_mA, step=args.step)
-    out = Path(args.out)
     stem = f"characterisation_{args.load}{'MPa' if args.load != 'spring' else ''}"
-    ch.write_results(result, out / f"{stem}.csv")
     title = (
         f"SmaWire ramp 0-{args.peak_mA:g}-0 mA at {ch.RAMP_RATE_MA_PER_S} mA/s, load {args.load}"
         + (" MPa" if args.load != "spring" else " (bias spring)")
     )
-    ch.plot(result, out / f"{stem}.png", title)
+    ch.write_all(result, out / f"{stem}.csv", out / f"{stem}.png", title)
     reference = {}
     if args.load == "140" and not args.set:
         d = DEFAULTS
@@ -425,9 +432,19 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum, frame) -> None:
+    raise KeyboardInterrupt  # unwinds like Ctrl-C: no half-written file stays behind
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    import signal
+    import threading
+
+    restore = None
+    if threading.current_thread() is threading.main_thread():
+        restore = signal.signal(signal.SIGTERM, _terminated)
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -440,7 +457,12 @@ def main(argv: list[str] | None = None) -> int:
         message = " ".join(str(exc).split()) or type(exc).__name__
         print(f"sma-cosim {args.command}: error: {message}", file=sys.stderr)
         return code
+    finally:
+        if restore is not None:
+            signal.signal(signal.SIGTERM, restore)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # `python3 -m harness.cli`: run the importable module, so that
+    from harness.cli import main as _main  # its UsageError is the one cli_* modules raise
+
+    sys.exit(_main())

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from .atomic import replacing
 from .metrics import measured_column, pairs
 
 UNITS = {"strain": "%", "resistance": "Ohm/m", "power": "W/m", "current": "mA"}
@@ -65,6 +66,8 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
         title
         or f"{meta.get('system', '')}: {meta.get('algorithm', '')}, step {meta.get('step', '')} s"
     )
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    try:
+        with replacing(png) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)

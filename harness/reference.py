@@ -30,6 +30,8 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
+from .atomic import PairError, check_pair, replacing, write_pair, write_text
+
 FORMAT = "sma-cosim reference 1"
 MAX_ROWS = 1000  # intervals, so at most 1001 rows
 RTOL = 1e-3
@@ -92,8 +94,6 @@ def create(
         atol, rel = (tolerances or {}).get(s, (atol_of_span * scale, rtol))
         tol[s] = {"atol": float(atol), "rtol": float(rel)}
     csv, sidecar, opt = paths(folder, name)
-    csv.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(csv, index=False, float_format="%.8g", lineterminator="\n")
     step = float(meta["step"])
     info = {
         "format": FORMAT,
@@ -110,11 +110,20 @@ def create(
         "versions": meta["versions"],
         "source": _source_tree(),
         "signals": tol,
+        "rows": len(table),
     }
-    sidecar.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
-    opt.write_text(
+    write_text(
+        opt,
         f"StartTime,{meta['start']:g}\nStopTime,{meta['stop']:g}\nStepSize,{step:g}\n"
-        f"RelTol,{rtol:g}\nOutputIntervalLength,{step * stride:g}\n"
+        f"RelTol,{rtol:g}\nOutputIntervalLength,{step * stride:g}\n",
+    )
+    # the CSV first, the JSON (with the CSV's sha256) last: never a mismatched pair
+    write_pair(
+        csv,
+        sidecar,
+        lambda tmp: table.to_csv(tmp, index=False, float_format="%.8g", lineterminator="\n"),
+        info,
+        indent=1,
     )
     return csv
 
@@ -151,20 +160,76 @@ class Reference:
 
 
 def load(folder: Path | str, name: str) -> Reference:
+    """A stored reference, checked whole: a broken, truncated or mismatched CSV/JSON pair is
+    refused naming the file, never compared (a truncated CSV would pass on what is left)."""
     csv, sidecar, _ = paths(folder, name)
     if not csv.is_file() or not sidecar.is_file():
         raise ReferenceError(
             f"{csv}: no reference for {name}; create it with "
             f"`sma-cosim reference create {name} --out {Path(folder)}`"
         )
-    info = json.loads(sidecar.read_text())
-    if info.get("format") != FORMAT:
-        raise ReferenceError(f"{sidecar}: not a {FORMAT!r} file")
-    table = pd.read_csv(csv)
+    info = _read_info(sidecar)
+    try:
+        check_pair(csv, info, sidecar)
+    except PairError as exc:
+        raise ReferenceError(str(exc)) from None
+    try:
+        table = pd.read_csv(csv)
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ReferenceError(f"{csv}: not a CSV table ({' '.join(str(exc).split())})") from None
     missing = [s for s in info["signals"] if s not in table.columns]
-    if table.columns[0] != "time" or missing:
+    if len(table.columns) == 0 or table.columns[0] != "time" or missing:
         raise ReferenceError(f"{csv}: expected columns time, {', '.join(info['signals'])}")
+    _check_table(csv, table, info)
     return Reference(name, table, info)
+
+
+def _read_info(sidecar: Path) -> dict:
+    try:
+        info = json.loads(sidecar.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReferenceError(f"{sidecar}: not a JSON file ({' '.join(str(exc).split())})") from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise ReferenceError(f"{sidecar}: not a {FORMAT!r} file")
+    for key in ("step", "start", "stop", "time_tolerance", "stride"):
+        value = info.get(key)
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not number or not math.isfinite(value):
+            raise ReferenceError(f"{sidecar}: {key} = {value!r} is not a number")
+    if not (info["step"] > 0 and info["stop"] > info["start"] and info["stride"] >= 1):
+        raise ReferenceError(f"{sidecar}: step, start, stop or stride out of range")
+    signals = info.get("signals")
+    if not isinstance(signals, dict) or not signals:
+        raise ReferenceError(f"{sidecar}: signals must map each signal to its tolerances")
+    for signal, tol in signals.items():
+        if not isinstance(tol, dict) or not all(
+            isinstance(tol.get(k), int | float) and tol[k] >= 0 for k in ("atol", "rtol")
+        ):
+            raise ReferenceError(f"{sidecar}: signal {signal}: atol and rtol must be numbers >= 0")
+    return info
+
+
+def _check_table(csv: Path, table: pd.DataFrame, info: dict) -> None:
+    """The CSV must hold every sample the JSON's run implies: the rows from start to stop
+    at the stored stride, numeric, with the times where they belong."""
+    bad = [c for c in table.columns if not pd.api.types.is_numeric_dtype(table[c])]
+    if bad:
+        raise ReferenceError(f"{csv}: column {bad[0]} holds values that are not numbers")
+    n_steps = round((info["stop"] - info["start"]) / info["step"])
+    stride = int(info["stride"])
+    rows = n_steps // stride + 1
+    if len(table) != rows or ("rows" in info and info["rows"] != rows):
+        raise ReferenceError(
+            f"{csv}: {len(table)} rows, but the run it records ({info['start']:g}-"
+            f"{info['stop']:g} s every {info['step'] * stride:g} s) has {rows}: truncated or "
+            "edited; create it again"
+        )
+    t = table["time"].to_numpy(dtype=float)
+    expected = info["start"] + info["step"] * stride * np.arange(rows)
+    off = np.abs(t - expected) > 1e-7 * np.maximum(1.0, np.abs(expected))
+    if off.any():
+        i = int(np.argmax(off))
+        raise ReferenceError(f"{csv}: row {i + 2} has time {t[i]:g} s, expected {expected[i]:g} s")
 
 
 @dataclass
@@ -283,10 +348,12 @@ def plot_failures(
         for a in (ax, dev):
             a.grid(alpha=0.3)
             a.legend(loc="best", fontsize=8)
-        folder.mkdir(parents=True, exist_ok=True)
         png = folder / f"{reference.name}_{v.signal.replace('.', '_')}.png"
-        fig.savefig(png, dpi=100)
-        plt.close(fig)
+        try:
+            with replacing(png) as tmp:
+                fig.savefig(tmp, dpi=100)
+        finally:
+            plt.close(fig)
         written.append(png)
     return written
 

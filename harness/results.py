@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .atomic import check_pair, write_pair
+from .atomic import DIGEST_KEY, check_pair, write_pair
 
 
 def sidecar_of(path: Path | str) -> Path:
@@ -30,11 +30,14 @@ def write_csv(result: pd.DataFrame, path: Path) -> None:
 
 
 def read_csv(path: Path) -> pd.DataFrame:
-    frame = pd.read_csv(path)
+    """The table with its metadata in `attrs`; a CSV whose sidecar names other bytes (an
+    interrupted or mixed write) is refused before it is parsed."""
     sidecar = sidecar_of(path)
+    meta = {}
     if sidecar.is_file():
         meta = json.loads(sidecar.read_text())
         check_pair(path, meta, sidecar)
-        meta.pop("data_sha256", None)
-        frame.attrs.update(meta)
+        meta.pop(DIGEST_KEY, None)
+    frame = pd.read_csv(path)
+    frame.attrs.update(meta)
     return frame
