@@ -86,15 +86,3 @@ def plan(ssp: Path, *, ssv_files=(), sets=(), stop=None, step=None, algorithm=No
     except BaseException:
         package.close()
         raise
-
-
-def sweep_values(simulation, columns: dict[str, list], source: str) -> None:
-    """Every swept name must be a parameter (or input) of a component of the system and
-    every value one its variable accepts; `source` names the option or file at fault."""
-    for name, values in columns.items():
-        component, _, variable = name.partition(".")
-        for value in values:
-            try:
-                simulation._set_parameter({}, component, variable, value, f"{source} {name}")
-            except Exception as exc:
-                raise UsageError(" ".join(str(exc).split())) from None

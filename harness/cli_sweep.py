@@ -2,9 +2,11 @@
 
 import argparse
 import os
+import re
 from pathlib import Path
 
 from .cli import UsageError, _ssp_path
+from .cli_checks import output_folder, output_image
 from .paths import DIST_FMUS, DIST_SSP
 
 DEFAULT_REFS = Path("tests") / "references"
@@ -25,6 +27,23 @@ def _float_list(text: str, option: str) -> tuple[float, float]:
 
 # --- sweep -------------------------------------------------------------------------------
 
+#: Per-step summary columns: `<signal><n>_<metric>` (harness.sweeps.scalars.summary_row).
+_STEP_COLUMN = re.compile(r"^[A-Za-z_]+[0-9]+_(t|ss_err|overshoot|rise|settle)$")
+
+
+def _check_metric(metric: str, parameters: list[str]) -> None:
+    """--plot-metric must name a summary column, checked before the sweep runs."""
+    from .sweeps import AGGREGATES
+
+    if metric in AGGREGATES or metric in parameters or metric == "wall_s":
+        return
+    if _STEP_COLUMN.match(metric):
+        return
+    raise UsageError(
+        f"--plot-metric {metric!r}: not a summary column; use one of {', '.join(AGGREGATES)}, "
+        "wall_s, or a step's <signal><n>_<t|ss_err|overshoot|rise|settle> (e.g. strain1_rise)"
+    )
+
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweeps
@@ -36,8 +55,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if args.grid
         else sweeps.sample_points(args.samples)
     )
+    out = output_folder(str(args.out or Path("results") / f"sweep_{Path(args.ssp).stem}"))
+    parameters = list(points[0].values)
+    if not args.no_plot:
+        png = output_image(str(args.plot or out / f"summary_{args.plot_metric}.png"))
+        _check_metric(args.plot_metric, parameters)
     ssp = _ssp_path(args.ssp)
-    out = Path(args.out or Path("results") / f"sweep_{Path(args.ssp).stem}")
     summary = sweeps.run_sweep(
         ssp,
         points,
@@ -53,14 +76,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         progress=not args.no_progress,
     )
-    parameters = list(points[0].values)
     if args.metrics:
         shown = ["point", *parameters, "status", *sweeps.AGGREGATES]
         print(summary[shown].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     for _, row in summary[summary["status"] != "ok"].iterrows():
         print(f"point {row['point']} failed: {row['error']}")
     if not args.no_plot:
-        png = Path(args.plot or out / f"summary_{args.plot_metric}.png")
         sweeps.plot_summary(
             summary,
             parameters,

@@ -126,3 +126,58 @@ def test_bad_arguments_are_one_line_errors(capsys):
     assert "name at least one SSP" in capsys.readouterr().err
     assert main(["reference", "check", "no_such_loop"]) == 2
     assert "no_such_loop: no such SSP file, folder or catalogue loop" in capsys.readouterr().err
+
+
+def _copy_reference(folder: Path, name: str = LOOP) -> tuple[Path, Path]:
+    csv, sidecar, _ = reference.paths(folder, name)
+    folder.mkdir(parents=True, exist_ok=True)
+    csv.write_bytes(reference.paths(REFS, name)[0].read_bytes())
+    sidecar.write_bytes(reference.paths(REFS, name)[1].read_bytes())
+    return csv, sidecar
+
+
+def test_a_truncated_reference_is_refused_not_passed(ssp_dir, tmp_path, capsys):
+    """Issue 16, item 4: 300 of 1002 lines passed a run the whole reference fails."""
+    csv, _ = _copy_reference(tmp_path)
+    csv.write_text("".join(csv.read_text().splitlines(keepends=True)[:300]))
+    loop = str(ssp_dir / f"{LOOP}.ssp")
+    profile = "command.profile=0:1.5; 50:2.5; 100:1.0; 150:0.5"
+    assert main(["reference", "check", loop, "--refs", str(tmp_path), "--set", profile]) == 1
+    assert "299 rows, but the run it records (0-200 s every 0.2 s) has 1001" in (
+        capsys.readouterr().out
+    )
+
+
+@pytest.mark.parametrize(
+    ("damage", "culprit"),
+    [
+        (lambda csv, js: js.write_text("{"), "_ref.json: not a JSON file"),
+        (lambda csv, js: js.write_text("[]"), "_ref.json: not a 'sma-cosim reference 1' file"),
+        (lambda csv, js: js.write_bytes(b"\xff\xfe"), "_ref.json: not a JSON file"),
+        (lambda csv, js: csv.write_text(""), "_ref.csv: not a CSV table"),
+        (lambda csv, js: csv.write_text("time\n"), "_ref.csv: expected columns time"),
+        (lambda csv, js: csv.write_bytes(b"\xff\x00\x01"), "_ref.csv: not a CSV table"),
+        (
+            lambda csv, js: csv.write_text(csv.read_text().replace("\n1,", "\nx,", 1)),
+            "holds values that are not numbers",
+        ),
+        (
+            lambda csv, js: js.write_text(js.read_text().replace('"step": 0.01', '"step": "a"')),
+            "step = 'a' is not a number",
+        ),
+    ],
+)
+def test_a_broken_reference_file_is_named_in_one_line(tmp_path, damage, culprit):
+    """Issue 16, item 12: not `index 0 is out of bounds`."""
+    csv, sidecar = _copy_reference(tmp_path)
+    damage(csv, sidecar)
+    with pytest.raises(reference.ReferenceError, match=re.escape(culprit)):
+        reference.load(tmp_path, LOOP)
+
+
+def test_a_new_reference_carries_its_csv_digest_and_a_mixed_pair_is_refused(loop_results, tmp_path):
+    csv = reference.create(loop_results("bode"), tmp_path)
+    assert reference.load(tmp_path, "bode").info["rows"] == 1001
+    csv.write_text(csv.read_text().replace("e", "E"))  # same rows, other bytes
+    with pytest.raises(reference.ReferenceError, match=r"do not match bode_ref\.json"):
+        reference.load(tmp_path, "bode")

@@ -194,3 +194,85 @@ def test_bad_sweep_arguments_are_one_line_errors(ssp_dir, tmp_path, capsys):
     missing = str(tmp_path / "none.csv")
     assert main(["sweep", ssp, "--samples", missing, "--out", str(tmp_path)]) == 1
     assert f"{missing}: no such sample table" in capsys.readouterr().err
+
+
+def test_a_stop_time_on_a_command_change_does_not_count_the_new_step(loop_results):
+    """Issue 16, item 6: `--stop 100` (the command changes at 100 s) gave 1.5 % strain,
+    `--stop 99.99` 0.002 %: the one sample of the new command was judged as settled."""
+    from harness.sweeps.scalars import max_strain_error
+
+    result = loop_results(LOOP)
+    on_change = result[result["time"] <= 100.0 + 1e-9].copy()
+    before = result[result["time"] <= 99.99 + 1e-9].copy()
+    for frame in (on_change, before):
+        frame.attrs = result.attrs
+    assert on_change["command.command"].iloc[-1] != on_change["command.command"].iloc[-2]
+    assert max_strain_error(on_change) == max_strain_error(before) < 0.1
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (b"[]", "holds a JSON list, not a point's row"),
+        (b"null", "holds a JSON NoneType"),
+        (b"\xff\xfe\x00garbage", "unreadable (UnicodeDecodeError)"),
+        (b'{"point": 0', "unreadable (JSONDecodeError)"),
+    ],
+)
+def test_an_unreadable_point_file_is_run_again_and_named(ssp_dir, tmp_path, content, reason):
+    """Issue 16, item 9: such a file aborted the resume without naming it."""
+    ssp = ssp_dir / f"{LOOP}.ssp"
+    points = grid_points(parse_grid(["controller.Ki=40,70"]))
+    first = run_sweep(ssp, points, tmp_path, workers=0, stop=1.0, progress=False)
+    broken = tmp_path / "points" / "000001.json"
+    broken.write_bytes(content)
+    logged = []
+    again = run_sweep(ssp, points, tmp_path, workers=0, stop=1.0, progress=False, log=logged.append)
+    assert any(str(broken) in line and reason in line for line in logged)
+    assert "reusing 1 finished point(s) of 2" in " ".join(logged)
+    pd.testing.assert_frame_equal(first.drop(columns="wall_s"), again.drop(columns="wall_s"))
+
+
+def test_a_point_file_naming_another_point_is_not_a_second_row(ssp_dir, tmp_path):
+    """Issue 16, item 9: a file whose `point` disagrees with its name gave duplicate rows."""
+    ssp = ssp_dir / f"{LOOP}.ssp"
+    points = grid_points(parse_grid(["controller.Ki=40,70"]))
+    run_sweep(ssp, points, tmp_path, workers=0, stop=1.0, progress=False)
+    folder = tmp_path / "points"
+    (folder / "000001.json").write_bytes((folder / "000000.json").read_bytes())
+    logged = []
+    again = run_sweep(ssp, points, tmp_path, workers=0, stop=1.0, progress=False, log=logged.append)
+    assert any("000001.json: its point field is 0, not 1" in line for line in logged)
+    assert list(again["point"]) == [0, 1] and list(again["controller.Ki"]) == [40.0, 70.0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "culprit"),
+    [
+        (["--grid", "nosuch.Kp=1,2"], "swept nosuch.Kp: unknown component 'nosuch'"),
+        (["--grid", "controller.nosuch=1,2"], "controller has no parameter 'nosuch'"),
+        (["--grid", "controller.Kp=a,b"], "controller.Kp: 'a' is not a number"),
+        (["--grid", "daq.seed=1,4294967301"], "outside the 32-bit Integer range"),
+        (["--grid", "controller.Kp=1", "--plot-metric", "nosuch"], "--plot-metric 'nosuch'"),
+        (["--grid", "controller.Kp=1", "--plot", "{t}/x.bmp"], "unknown figure format"),
+        (["--grid", "controller.Kp=1", "--stop", "1e-9"], "the run would have no step"),
+        (["--grid", "controller.Kp=1", "--stop", "1e9"], "a run takes at most"),
+    ],
+)
+def test_a_bad_sweep_is_refused_before_any_point_runs(
+    ssp_dir, tmp_path, capsys, monkeypatch, argv, culprit
+):
+    """Issue 16, item 13: these marked every point failed and exited 0 (or ran first)."""
+    from harness.cli import main
+    from harness.sweeps import execute
+
+    def no_point(*args, **kwargs):
+        raise AssertionError("a point ran")
+
+    monkeypatch.setattr(execute, "run_point", no_point)
+    out = tmp_path / "sweep"
+    argv = [a.format(t=tmp_path) for a in argv]
+    rc = main(["sweep", str(ssp_dir / f"{LOOP}.ssp"), *argv, "--out", str(out), "--workers", "0"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc in (1, 2) and len(err) == 1 and culprit in err[0], err
+    assert not out.exists()

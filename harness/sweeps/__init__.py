@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from .check import check_points
 from .execute import run_dask, run_point, run_serial
 from .plot import plot_summary
 from .points import (
@@ -88,6 +89,7 @@ def run_sweep(
         "algorithm": algorithm,
         "ssv_files": [str(Path(f).resolve()) for f in ssv_files],
     }
+    check_points(ssp, points, options)  # names, types and run options, before any point
     digest = file_digest(ssp)
     keys = {p.index: point_key(p, digest, options) for p in points}
     store = PointStore(out)
@@ -102,6 +104,8 @@ def run_sweep(
             ):
                 continue
             rows[p.index] = row
+    for line in store.rejected:
+        log(f"sweep: {line}: running that point again")
     todo = [p for p in points if p.index not in rows]
     if rows:
         log(

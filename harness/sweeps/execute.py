@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from ..atomic import write_bytes
 from .points import Point
 
 _LOCK = threading.Lock()  # one point at a time per process, even if a worker has threads
@@ -31,9 +32,7 @@ def _cached_ssp(data: bytes, digest: str) -> Path:
     folder.mkdir(exist_ok=True)
     target = folder / f"{digest}.ssp"
     if not target.is_file():
-        tmp = folder / f".{digest}.{os.getpid()}.{threading.get_ident()}.tmp"
-        tmp.write_bytes(data)
-        os.replace(tmp, target)
+        write_bytes(target, data)
     return target
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..atomic import replacing
 from .points import SweepError
 from .scalars import UNITS
 
@@ -84,7 +85,9 @@ def plot_summary(
         ax.set_xlabel(_axis_label(px))
         ax.set_ylabel(_axis_label(py))
     ax.set_title(title or f"{metric} over {' x '.join(parameters[:2])}")
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    try:
+        with replacing(png) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return png

@@ -64,7 +64,9 @@ def _n_parallel(result: pd.DataFrame) -> float:
 
 def max_strain_error(result: pd.DataFrame) -> float:
     """Largest |strain command - true wire strain| (% strain) over the steady-state window of
-    each command step; NaN for a loop whose command is not a strain."""
+    each command step; NaN for a loop whose command is not a strain. A last step shorter than
+    the window's 5 s minimum (the stop time landed on or just after a command change) is
+    left out: its samples measure the response still moving, not a steady-state error."""
     found = [p for p in pairs(result) if p[2].startswith("strain")]
     if not found or "wire.strain" not in result.columns:
         return math.nan
@@ -73,8 +75,11 @@ def max_strain_error(result: pd.DataFrame) -> float:
     dt = float(result["time"].iloc[1] - result["time"].iloc[0])
     changes = [0, *np.flatnonzero(np.diff(command) != 0.0) + 1, len(command)]
     worst = math.nan
+    n_min = round(_MIN_TAIL_S / dt)
     for a, b in itertools.pairwise(changes):
-        n_tail = min(b - a, max(round(_MIN_TAIL_S / dt), int(_TAIL * (b - a))))
+        if b == len(command) and a > 0 and b - a < n_min:
+            continue  # a step the stop time cut before its steady state: nothing to judge
+        n_tail = min(b - a, max(n_min, int(_TAIL * (b - a))))
         error = float(np.max(np.abs(command[b - n_tail : b] - strain[b - n_tail : b])))
         worst = error if math.isnan(worst) else max(worst, error)
     return worst

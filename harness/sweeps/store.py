@@ -1,19 +1,21 @@
 """Where a sweep keeps its results so that nothing is lost and nothing is counted twice.
 
 Each finished point (succeeded or failed) is one small JSON file, `points/<index>.json`,
-written to a temporary name and renamed into place (atomic on one file system): a killed
-sweep leaves only whole files. A rerun reuses a point whose file carries the same key (same
-SSP bytes, values and options) and runs the rest; the summary is merged from these files at
-the end, one row per point of the current definition, so a row can never appear twice.
+written atomically (harness.atomic): a killed sweep leaves only whole files. A rerun reuses
+a point whose file carries the same key (same SSP bytes, values and options) and runs the
+rest; a file that cannot be read, is no row, or names another point is run again and said
+so, never trusted. The summary is merged from these files at the end, one row per point of
+the current definition, so a row can never appear twice.
 Time series (`--keep-series`) go to `series/<index>.parquet` the same way.
 """
 
 import json
 import math
-import os
 from pathlib import Path
 
 import pandas as pd
+
+from ..atomic import replacing, write_text
 
 SUMMARY = "summary.parquet"
 
@@ -30,37 +32,44 @@ class PointStore:
         self.out = Path(out)
         self.points = self.out / "points"
         self.series = self.out / "series"
+        self.rejected: list[str] = []  # point files found unusable, with the reason
 
     def _path(self, index: int) -> Path:
         return self.points / f"{index:06d}.json"
 
     def finished(self, index: int, key: str) -> dict | None:
-        """The stored row of a finished point with this key, else None."""
+        """The stored row of a finished point with this key, else None. A file that cannot
+        be read, is not a row, or belongs to another point counts as not done: the point
+        runs again and its new file replaces this one; `rejected` says which and why."""
         path = self._path(index)
         if not path.is_file():
             return None
         try:
-            row = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None  # unreadable: run the point again, the new file replaces it
+            row = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            return self._reject(path, f"unreadable ({type(exc).__name__})")
+        if not isinstance(row, dict):
+            return self._reject(path, f"holds a JSON {type(row).__name__}, not a point's row")
+        if row.get("point") != index or isinstance(row.get("point"), bool):
+            return self._reject(path, f"its point field is {row.get('point')!r}, not {index}")
         if row.get("key") != key:
-            return None
+            return None  # another definition of this point: an expected rerun
+        if row.get("status") not in ("ok", "failed"):
+            return self._reject(path, f"its status is {row.get('status')!r}")
         return {k: math.nan if v is None and k != "error" else v for k, v in row.items()}
+
+    def _reject(self, path: Path, reason: str) -> None:
+        self.rejected.append(f"{path}: {reason}")
+        return None
 
     def save(self, row: dict, series: pd.DataFrame | None = None) -> None:
         index = int(row["point"])
         if series is not None:
-            self.series.mkdir(parents=True, exist_ok=True)
-            target = self.series / f"{index:06d}.parquet"
-            tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
             series.attrs = {}
-            series.to_parquet(tmp, index=False)
-            os.replace(tmp, target)
-        self.points.mkdir(parents=True, exist_ok=True)
-        target = self._path(index)
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({k: _clean(v) for k, v in row.items()}))  # keeps column order
-        os.replace(tmp, target)
+            with replacing(self.series / f"{index:06d}.parquet") as tmp:
+                series.to_parquet(tmp, index=False)
+        # keeps column order
+        write_text(self._path(index), json.dumps({k: _clean(v) for k, v in row.items()}))
 
     def summary(self, rows: list[dict], columns: list[str], csv: bool = False) -> pd.DataFrame:
         """One row per point, in point order, with the given leading columns; written as
@@ -74,10 +83,9 @@ class PointStore:
         for c in frame.columns:  # Parquet wants one type per column: a mixed one as text
             if frame[c].dtype == object and len({type(v) for v in frame[c].dropna()}) > 1:
                 frame[c] = frame[c].map(lambda v: v if v is None else str(v))
-        self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.out / f".{SUMMARY}.{os.getpid()}.tmp"
-        frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.out / SUMMARY)
+        with replacing(self.out / SUMMARY) as tmp:
+            frame.to_parquet(tmp, index=False)
         if csv:
-            frame.to_csv(self.out / "summary.csv", index=False, float_format="%.17g")
+            with replacing(self.out / "summary.csv") as tmp:
+                frame.to_csv(tmp, index=False, float_format="%.17g")
         return frame
