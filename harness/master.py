@@ -242,6 +242,9 @@ class Simulation:
                 f"order {','.join(self.order)} must name each of {', '.join(names)} exactly once"
             )
         self.record = record
+        # issue 16: what makes an instance, (FMU path, name) -> SlaveInstance; a sweep lends
+        # reset instances instead (harness.sweeps.execute) so points leak nothing
+        self.instance_factory = SlaveInstance
 
     def _check_connections(self, system):
         checked = []
@@ -349,7 +352,7 @@ class Simulation:
 
     def _instantiate(self, comp) -> _Unit:
         try:
-            instance = SlaveInstance(self.fmu_paths[comp.name], comp.name)
+            instance = self.instance_factory(self.fmu_paths[comp.name], comp.name)
             instance.initialize(start_time=self.start, **self.parameters.get(comp.name, {}))
         except FmuCallError as exc:
             raise MasterError(f"component {comp.name}: {exc.detail}") from None

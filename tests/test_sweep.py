@@ -276,3 +276,39 @@ def test_a_bad_sweep_is_refused_before_any_point_runs(
     err = capsys.readouterr().err.strip().splitlines()
     assert rc in (1, 2) and len(err) == 1 and culprit in err[0], err
     assert not out.exists()
+
+
+def test_points_on_lent_instances_equal_fresh_runs_even_after_a_failed_point(ssp_dir, tmp_path):
+    """Issue 16, item 8: a sweep lends each component's instance to every point after an
+    fmi2Reset (flat memory); that must not change any point's result, bit for bit, also
+    after a point whose initialisation failed."""
+    ssp = ssp_dir / f"{LOOP}.ssp"
+    axes = [f"wire.length=-1,{WIRE['length']}", "controller.Kp=280,320", "daq.seed=3,4"]
+    points = grid_points(parse_grid(axes))
+    summary = run_sweep(
+        ssp, points, tmp_path, workers=0, stop=STOP, progress=False, keep_series=True
+    )
+    assert list(summary["status"]) == ["failed"] * 4 + ["ok"] * 4
+    for p in points[4:]:
+        direct = run(ssp, sets=p.sets(), stop=STOP)
+        series = pd.read_parquet(tmp_path / "series" / f"{p.index:06d}.parquet")
+        np.testing.assert_array_equal(series.to_numpy(), direct.to_numpy())
+
+
+def test_a_sweep_process_neither_keeps_unpacked_files_nor_instances(ssp_dir, tmp_path, monkeypatch):
+    """Cheap guard against a per-point leak: after a serial sweep nothing it unpacked or
+    instantiated is left, and the points reused one instance per component."""
+    from harness.sweeps import execute
+
+    made = []
+    original = execute._LentInstance.__init__
+
+    def counting(self, *args, **kwargs):
+        made.append(args[1])
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(execute._LentInstance, "__init__", counting)
+    points = grid_points(parse_grid(["controller.Kp=250,280,320"]))
+    run_sweep(ssp_dir / f"{LOOP}.ssp", points, tmp_path, workers=0, stop=1.0, progress=False)
+    assert sorted(made) == ["command", "controller", "daq", "load", "wire"]  # 5, not 15
+    assert execute._UNPACKED == {}
