@@ -26,6 +26,7 @@ import math
 import tempfile
 import time as _time
 import zipfile
+import zlib
 from ctypes import c_double, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,14 +59,32 @@ class Package:
 
     def resolve(self, source: str, where: str) -> Path:
         candidate = (self.root / source).resolve()
+        if not candidate.is_relative_to(self.root.resolve()):  # issue 16, item 12
+            raise ssd_mod.SspError(where, f"source {source!r} lies outside the package")
         if not candidate.is_file():
             raise ssd_mod.SspError(where, f"{source} not found in {self.path}")
+        if candidate.suffix.lower() == ".fmu":
+            problem = _fmu_problem(candidate)
+            if problem:
+                raise ssd_mod.SspError(where, f"{source} in {self.path} {problem}")
         return candidate
 
     def close(self) -> None:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+
+
+def _fmu_problem(fmu: Path) -> str | None:
+    """Why a file cannot be an FMU (not a whole zip archive with a model description)."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            if "modelDescription.xml" not in archive.namelist():
+                return "is not an FMU: it has no modelDescription.xml"
+            bad = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:
+        return f"is not an FMU (zip archive): {exc}"
+    return f"is corrupt: member {bad} fails its CRC check" if bad else None
 
 
 def open_package(path: Path | str) -> Package:
@@ -75,8 +94,12 @@ def open_package(path: Path | str) -> Package:
         root = path
     elif path.is_file() and zipfile.is_zipfile(path):
         tmp = tempfile.TemporaryDirectory(prefix="sma_cosim_ssp_")
-        with zipfile.ZipFile(path) as zf:
-            zf.extractall(tmp.name)
+        try:
+            with zipfile.ZipFile(path) as zf:
+                zf.extractall(tmp.name)
+        except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:  # issue 16: name it
+            tmp.cleanup()
+            raise ssd_mod.SspError(str(path), f"cannot unpack: {exc}") from None
         root = Path(tmp.name)
     elif path.is_file():
         raise ssd_mod.SspError(str(path), "not an SSP archive (zip) or a folder")

@@ -272,6 +272,8 @@ def parse(data: bytes, name: str) -> System:
                 _where(name, el),
                 f"component {el.get('name')}: type {el.get('type')!r} is not an FMU",
             )
+        if any(c.name == el.get("name") for c in components):  # issue 16: not "unknown"
+            raise SspError(_where(name, el), f"component name {el.get('name')!r} is used twice")
         comp = Component(el.get("name"), el.get("source"), description=el.get("description", ""))
         for cel in el.findall("ssd:Connectors/ssd:Connector", NS):
             typed = next((c for c in cel if etree.QName(c).localname in TYPES), None)
