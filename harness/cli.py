@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .paths import DIST_FMUS, DIST_SSP
+from .paths import DIST, DIST_FMUS, DIST_SSP
 
 
 class UsageError(Exception):
@@ -56,14 +56,36 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ensure_built(fmus: tuple[str, ...] = (), ssp: bool = False, fmu_dir: Path = DIST_FMUS):
+def check_may_build(what: str) -> None:
+    """Building unasked writes dist/ (9 FMUs, 28 SSPs) under the working directory: done
+    only in the project's own tree or where a dist/ already is; elsewhere refused, saying
+    what to do (issue 16)."""
+    from .catalogue import SSP_SOURCES
+
+    here = Path.cwd().resolve()
+    if here == SSP_SOURCES.parent.resolve() or DIST.is_dir():
+        return  # the project's tree, or a folder the user built in before
+    raise UsageError(
+        f"{what} is not built in {here}: run `sma-cosim build` in this folder to build the "
+        f"catalogue into {here / DIST}, or run from {SSP_SOURCES.parent}"
+    )
+
+
+def _ensure_built(
+    fmus: tuple[str, ...] = (), ssp: bool = False, fmu_dir: Path | None = None, what: str = ""
+):
     """Build what a command needs (FMUs into fmu_dir, or every SSP into dist/ssp) if it is
     not there yet."""
     from .build import build_all
     from .catalogue import LOOPS, pack_all
 
+    fmu_dir = DIST_FMUS if fmu_dir is None else Path(fmu_dir)
+    default = fmu_dir == DIST_FMUS
     missing = [n for n in fmus if not (fmu_dir / f"{n}.fmu").is_file()]
-    if ssp and any(not (DIST_SSP / f"{n}.ssp").is_file() for n in LOOPS):
+    unpacked = ssp and any(not (DIST_SSP / f"{n}.ssp").is_file() for n in LOOPS)
+    if unpacked or (missing and default):
+        check_may_build(what or (f"{DIST_SSP}" if unpacked else f"{fmu_dir}/{missing[0]}.fmu"))
+    if unpacked:
         for path in build_all(fmu_dir):
             print(f"built {path}")
         pack_all(fmu_dir, DIST_SSP)
@@ -79,7 +101,7 @@ def _ssp_path(text: str) -> Path:
     path = Path(text)
     if path.exists() or text not in LOOPS:
         return path
-    _ensure_built(ssp=True)
+    _ensure_built(ssp=True, what=f"{text} (a catalogue loop, {DIST_SSP / text}.ssp)")
     return _repacked_if_stale(text)
 
 

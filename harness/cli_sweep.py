@@ -108,6 +108,9 @@ def _targets(args) -> list[tuple[str, Path]]:
     if not args.no_build and any(n in LOOPS and not Path(n).exists() for n in names):
         # references must come from FMUs built from this tree, as CI builds them
         from .build import build_all
+        from .cli import check_may_build
+
+        check_may_build(f"{DIST_SSP}")
         from .catalogue import pack_all
 
         built = build_all(DIST_FMUS)

@@ -57,3 +57,30 @@ def test_run_of_a_catalogue_name_repacks_an_ssp_older_than_its_fmus(
     assert target.stat().st_mtime > 0
     cli._repacked_if_stale("strain_pi_ki55")
     assert "repacked" not in capsys.readouterr().out  # fresh now: left alone
+
+
+def test_a_catalogue_name_run_from_another_folder_builds_nothing_there(
+    tmp_path, monkeypatch, capsys
+):
+    """Issue 16, item 14: it silently built 9 FMUs and 28 SSPs into ./dist there."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "strain_pi_ki55", "--stop", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "strain_pi_ki55 (a catalogue loop" in err[0]
+    assert "run `sma-cosim build` in this folder" in err[0]
+    assert main(["characterise", "--step", "20"]) == 2
+    assert "SmaWire.fmu is not built in" in capsys.readouterr().err
+    assert main(["reference", "check", "strain_pi_ki55"]) == 2
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_catalogue_name_uses_a_dist_the_user_built_in_another_folder(
+    ssp_dir, fmu_dir, tmp_path, monkeypatch, capsys
+):
+    import shutil
+
+    monkeypatch.chdir(tmp_path)
+    shutil.copytree(fmu_dir, tmp_path / "dist" / "fmus")
+    shutil.copytree(ssp_dir, tmp_path / "dist" / "ssp")
+    assert main(["run", "strain_pi_ki55", "--stop", "1"]) == 0
+    assert "strain_pi_ki55: gauss-seidel" in capsys.readouterr().out
