@@ -150,3 +150,15 @@ def check_pair(data: Path | str, meta: dict, sidecar: Path | str) -> None:
             f"{data}: its bytes do not match {Path(sidecar).name} (sha256 differs): "
             "the pair was not written together; rerun to write it again"
         )
+
+
+def save_figure(fig, target: Path | str, **options) -> Path:
+    """A matplotlib figure written atomically (format from the suffix), then closed."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with replacing(target) as tmp:
+            fig.savefig(tmp, **options)
+    finally:
+        plt.close(fig)
+    return Path(target)

@@ -8,6 +8,7 @@ import numpy as np
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
+from .atomic import save_figure
 from .catalogue import open_loop, run_system
 
 #: Full-cycle spans of the feedback variables (spec 2.1/2.4), to compare noise across them.
@@ -103,6 +104,4 @@ def plot_noise(results: dict[float, dict[str, np.ndarray]], settle: float, png: 
         ax.set_ylabel("resistance per length (Ohm/m)")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, png, dpi=110)

@@ -25,6 +25,7 @@ import numpy as np
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
+from .atomic import save_figure
 from .bench import SPAN_POWER, SPAN_RESISTANCE
 from .master import run
 
@@ -133,6 +134,4 @@ def plot(points: list[BodePoint], png: Path, title: str = "Bode analysis of the 
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.suptitle(f"{title}: i = 305 + 305 sin(2 pi f t) mA")
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, png, dpi=110)

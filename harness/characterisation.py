@@ -18,7 +18,7 @@ from fmpy.util import write_csv
 from fmus.controllers.command_map import STRAIN_TO_RESISTANCE as _MAP_STRAIN_TO_RESISTANCE
 from fmus.controllers.pi import INVERSE_POWER as _PI_INVERSE_POWER
 
-from .atomic import replacing
+from .atomic import replacing, save_figure
 from .bounds import MAX_STEPS
 from .fmi_host import rearm_logger_proxy
 from .fmu_log import FmuLog
@@ -211,8 +211,4 @@ def plot(result: np.ndarray, png_path: Path, title: str) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.suptitle(title)
-    try:
-        with replacing(png_path) as tmp:
-            fig.savefig(tmp, dpi=110)
-    finally:
-        plt.close(fig)
+    save_figure(fig, png_path, dpi=110)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .atomic import save_figure
 from .ssd import parse
 
 
@@ -237,8 +238,7 @@ def plot_comparison(ssp: Path | str, png: Path | str, stop: float | None = None)
     axes[2].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{system.name}: libcosim against harness.master ({label} feedback)")
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, png, dpi=110)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .atomic import replacing
+from .atomic import save_figure
 from .metrics import measured_column, pairs
 
 UNITS = {"strain": "%", "resistance": "Ohm/m", "power": "W/m", "current": "mA"}
@@ -66,8 +66,4 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
         title
         or f"{meta.get('system', '')}: {meta.get('algorithm', '')}, step {meta.get('step', '')} s"
     )
-    try:
-        with replacing(png) as tmp:
-            fig.savefig(tmp, dpi=110)
-    finally:
-        plt.close(fig)
+    save_figure(fig, png, dpi=110)

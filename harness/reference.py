@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-from .atomic import PairError, check_pair, replacing, write_pair, write_text
+from .atomic import PairError, check_pair, save_figure, write_pair, write_text
 
 FORMAT = "sma-cosim reference 1"
 MAX_ROWS = 1000  # intervals, so at most 1001 rows
@@ -349,11 +349,7 @@ def plot_failures(
             a.grid(alpha=0.3)
             a.legend(loc="best", fontsize=8)
         png = folder / f"{reference.name}_{v.signal.replace('.', '_')}.png"
-        try:
-            with replacing(png) as tmp:
-                fig.savefig(tmp, dpi=100)
-        finally:
-            plt.close(fig)
+        save_figure(fig, png, dpi=100)
         written.append(png)
     return written
 

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import save_figure
 from .data import Examples
 
 
@@ -39,6 +40,4 @@ def plot_prediction(
     ax.set_ylabel("examples")
     ax.grid(alpha=0.3)
     fig.suptitle(title)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
+    save_figure(fig, png, dpi=100)

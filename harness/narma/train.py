@@ -23,6 +23,7 @@ from scipy.optimize import least_squares
 
 from fmus.controllers.narma import DELAY, WEIGHTS_FORMAT, WEIGHTS_VERSION
 
+from ..atomic import write_text
 from . import network
 from .data import SAMPLE_TIME, Examples
 
@@ -179,5 +180,4 @@ def weight_file(
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+    write_text(path, json.dumps(data, indent=1, sort_keys=False) + "\n")

@@ -24,6 +24,7 @@ from ..actuator import (
     THESIS_MAX_DISPLACEMENT_MM,
     THESIS_MAX_STRAIN_PCT,
 )
+from ..atomic import write_text
 from ..catalogue import PARAMETERS
 from . import figures, page, plan, runs
 
@@ -220,6 +221,6 @@ def build_report(
     ]
     index = out / "index.html"
     title = "sma-cosim: reproduction report of the thesis" + (" (quick)" if quick else "")
-    index.write_text(page.document(title, sections), encoding="utf-8")
+    write_text(index, page.document(title, sections))
     say(f"report: {len(loops)} loops, {wall:.0f} s")
     return Report(index, [r.run.key for r in loops if r.error is not None])

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+from ..atomic import save_figure
 from ..catalogue import FEEDBACK_UNITS as UNITS
 from .plan import FEEDBACKS, PLANTS
 from .runs import LoopResult
@@ -65,7 +66,5 @@ def load_validation(results: list[LoopResult], png: Path) -> Path | None:
         "Load validation: controllers designed at 140 MPa on 90 / 210 MPa and the spring",
         fontsize=10,
     )
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
+    save_figure(fig, png, dpi=100)
     return png

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..atomic import replacing
+from ..atomic import save_figure
 from .points import SweepError
 from .scalars import UNITS
 
@@ -85,9 +85,5 @@ def plot_summary(
         ax.set_xlabel(_axis_label(px))
         ax.set_ylabel(_axis_label(py))
     ax.set_title(title or f"{metric} over {' x '.join(parameters[:2])}")
-    try:
-        with replacing(png) as tmp:
-            fig.savefig(tmp, dpi=110)
-    finally:
-        plt.close(fig)
+    save_figure(fig, png, dpi=110)
     return png
