@@ -1,11 +1,9 @@
-"""Checks of command-line values done before any work starts: a run or a sweep that would
-fail on a bad output path, name or value fails at once, in one line, with nothing written.
-
-Parameter names and values are checked against the FMUs' own variable tables (their model
-descriptions) through the master's own coercion, so the check and the run cannot disagree.
+"""Checks of output paths done before any work starts: a run, characterisation or sweep
+whose results could not be written fails at once, in one line, with nothing written.
+(Parameter names and values are checked by the master, and for sweeps by
+`harness.sweeps.check`, against the FMUs' model descriptions before the first FMU call.)
 """
 
-import math
 import os
 from pathlib import Path
 
@@ -62,27 +60,3 @@ def output_folder(text: str, option: str = "--out") -> Path:
         raise UsageError(f"{option} {text}: is a file, not a folder")
     _writable_folder(path / "x", option)
     return path
-
-
-def positive(value: float | None, option: str) -> None:
-    if value is not None and not (math.isfinite(value) and value > 0.0):
-        raise UsageError(f"{option} {value!r}: must be a finite number > 0")
-
-
-def plan(ssp: Path, *, ssv_files=(), sets=(), stop=None, step=None, algorithm=None, order=None):
-    """Open the SSP and check everything a run decides before its first FMU call: the
-    system, parameter sets, `--set` names and values, the time grid. Returns the checked
-    `Simulation` (its package open: the caller closes it)."""
-    from .master import MasterError, Simulation, open_package
-
-    package = open_package(ssp)
-    try:
-        return Simulation(package, ssv_files, sets, algorithm, order, step, stop)
-    except MasterError as exc:
-        package.close()
-        if str(exc).startswith("--set"):
-            raise UsageError(str(exc)) from None
-        raise
-    except BaseException:
-        package.close()
-        raise
