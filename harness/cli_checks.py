@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .cli import UsageError
 
-#: Figure formats matplotlib can write (its canvas's list, read without drawing anything).
+#: Figure formats the plot options accept, each one matplotlib writes.
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif")
 
 
