@@ -3,8 +3,9 @@ whole self, never a truncated mix, whatever kills the process (SIGTERM, SIGKILL,
 disk, an exception in the writer).
 
 Every writer goes through `replacing(target)`: it yields a temporary path in the target's
-own folder (same file system, so the final rename is atomic; same suffix, so pandas,
-matplotlib and zipfile pick the format from it), and only when the writer returned without
+own folder (same file system, so the final rename is atomic), hidden and ending in `.tmp`
+so that no glob for the target's kind (`*.json`) picks it up; writers that choose a
+format by suffix are told it (`save_figure`). Only when the writer returned without
 error is the file flushed to disk (fsync) and renamed over the target (`os.replace`), the
 folder fsynced so the rename itself survives a power cut. A failure removes the temporary
 file and leaves the old target untouched.
@@ -68,9 +69,7 @@ def replacing(target: Path | str) -> Iterator[Path]:
     _check_target(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(
-            dir=target.parent, prefix=f".{target.name}.", suffix=f".tmp{target.suffix}"
-        )
+        fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
         os.close(fd)
     except OSError as exc:
         raise _fail(target, exc) from None
@@ -153,9 +152,11 @@ def check_pair(data: Path | str, meta: dict, sidecar: Path | str) -> None:
 
 
 def save_figure(fig, target: Path | str, **options) -> Path:
-    """A matplotlib figure written atomically (format from the suffix), then closed."""
+    """A matplotlib figure written atomically (format from the target's suffix unless
+    `format=` says otherwise), then closed."""
     import matplotlib.pyplot as plt
 
+    options.setdefault("format", Path(target).suffix.lstrip(".").lower() or "png")
     try:
         with replacing(target) as tmp:
             fig.savefig(tmp, **options)

@@ -136,7 +136,7 @@ def write_all(result: np.ndarray, csv_path: Path, png_path: Path, title: str) ->
     succeeded: a failure leaves the previous pair as it was."""
     with replacing(csv_path) as csv_tmp, replacing(png_path) as png_tmp:
         write_results(result, csv_tmp)
-        plot(result, png_tmp, title)
+        plot(result, png_tmp, title, format=png_path.suffix.lstrip(".") or "png")
 
 
 def check_ramp(peak_mA: float, rate: float = RAMP_RATE_MA_PER_S, step: float = 0.1) -> None:
@@ -158,7 +158,7 @@ def check_ramp(peak_mA: float, rate: float = RAMP_RATE_MA_PER_S, step: float = 0
         )
 
 
-def plot(result: np.ndarray, png_path: Path, title: str) -> None:
+def plot(result: np.ndarray, png_path: Path, title: str, format: str | None = None) -> None:
     """Strain, resistance and power against current (heating and cooling), and R vs strain."""
     import matplotlib
 
@@ -211,4 +211,4 @@ def plot(result: np.ndarray, png_path: Path, title: str) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.suptitle(title)
-    save_figure(fig, png_path, dpi=110)
+    save_figure(fig, png_path, dpi=110, **({"format": format} if format else {}))

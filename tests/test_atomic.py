@@ -24,11 +24,24 @@ def test_a_writer_that_fails_halfway_leaves_the_old_file_whole(tmp_path):
     assert _leftovers(tmp_path) == []
 
 
-def test_the_temporary_file_keeps_the_suffix_so_writers_pick_the_format(tmp_path):
-    with atomic.replacing(tmp_path / "figure.png") as tmp:
-        assert tmp.parent == tmp_path and tmp.suffix == ".png"
-        tmp.write_bytes(b"png")
-    assert (tmp_path / "figure.png").read_bytes() == b"png"
+def test_the_temporary_file_is_hidden_from_a_glob_of_the_targets_kind(tmp_path):
+    with atomic.replacing(tmp_path / "point.json") as tmp:
+        assert tmp.parent == tmp_path and tmp.name.startswith(".") and tmp.suffix == ".tmp"
+        tmp.write_text("{}")
+        assert list(tmp_path.glob("*.json")) == []
+    assert [p.name for p in tmp_path.glob("*.json")] == ["point.json"]
+
+
+def test_a_figure_is_written_in_the_format_of_its_suffix(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for name, magic in (("f.png", b"\x89PNG"), ("f.svg", b"<?xml"), ("f.pdf", b"%PDF")):
+        fig, _ = plt.subplots()
+        atomic.save_figure(fig, tmp_path / name)
+        assert (tmp_path / name).read_bytes().startswith(magic)
 
 
 def test_a_full_disk_is_reported_naming_the_file(tmp_path, monkeypatch):
