@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .paths import DIST_FMUS, DIST_SSP
+from .paths import DIST, DIST_FMUS, DIST_SSP
 
 
 class UsageError(Exception):
@@ -56,14 +56,36 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ensure_built(fmus: tuple[str, ...] = (), ssp: bool = False, fmu_dir: Path = DIST_FMUS):
+def check_may_build(what: str) -> None:
+    """Building unasked writes dist/ (9 FMUs, 28 SSPs) under the working directory: done
+    only in the project's own tree or where a dist/ already is; elsewhere refused, saying
+    what to do (issue 16)."""
+    from .catalogue import SSP_SOURCES
+
+    here = Path.cwd().resolve()
+    if here == SSP_SOURCES.parent.resolve() or DIST.is_dir():
+        return  # the project's tree, or a folder the user built in before
+    raise UsageError(
+        f"{what} is not built in {here}: run `sma-cosim build` in this folder to build the "
+        f"catalogue into {here / DIST}, or run from {SSP_SOURCES.parent}"
+    )
+
+
+def _ensure_built(
+    fmus: tuple[str, ...] = (), ssp: bool = False, fmu_dir: Path | None = None, what: str = ""
+):
     """Build what a command needs (FMUs into fmu_dir, or every SSP into dist/ssp) if it is
     not there yet."""
     from .build import build_all
     from .catalogue import LOOPS, pack_all
 
+    fmu_dir = DIST_FMUS if fmu_dir is None else Path(fmu_dir)
+    default = fmu_dir == DIST_FMUS
     missing = [n for n in fmus if not (fmu_dir / f"{n}.fmu").is_file()]
-    if ssp and any(not (DIST_SSP / f"{n}.ssp").is_file() for n in LOOPS):
+    unpacked = ssp and any(not (DIST_SSP / f"{n}.ssp").is_file() for n in LOOPS)
+    if unpacked or (missing and default):
+        check_may_build(what or (f"{DIST_SSP}" if unpacked else f"{fmu_dir}/{missing[0]}.fmu"))
+    if unpacked:
         for path in build_all(fmu_dir):
             print(f"built {path}")
         pack_all(fmu_dir, DIST_SSP)
@@ -79,7 +101,7 @@ def _ssp_path(text: str) -> Path:
     path = Path(text)
     if path.exists() or text not in LOOPS:
         return path
-    _ensure_built(ssp=True)
+    _ensure_built(ssp=True, what=f"{text} (a catalogue loop, {DIST_SSP / text}.ssp)")
     return _repacked_if_stale(text)
 
 
@@ -102,8 +124,11 @@ def _repacked_if_stale(name: str) -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from . import metrics as metrics_mod
+    from .cli_checks import output_csv, output_image
     from .master import run
 
+    out = output_csv(args.out) if args.out else None  # bad paths fail before the run
+    png = output_image(args.plot) if args.plot else None
     ssp = _ssp_path(args.ssp)
     order = [s.strip() for s in args.order.split(",")] if args.order else None
     record = [s.strip() for s in args.record.split(",")] if args.record else None
@@ -123,16 +148,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{meta['stop'] - meta['start']:g} s simulated in {meta['wall_time_s']:.2f} s, "
         f"order {' -> '.join(meta['order'])}"
     )
-    if args.out:
-        from .results import write_csv
+    if out is not None:
+        from .results import sidecar_of, write_csv
 
-        write_csv(result, Path(args.out))
-        print(f"wrote {args.out} (+ {Path(args.out).with_suffix('.json').name})")
-    if args.plot:
+        write_csv(result, out)
+        print(f"wrote {out} (+ {sidecar_of(out).name})")
+    if png is not None:
         from .plotting import plot_run
 
-        plot_run(result, Path(args.plot))
-        print(f"wrote {args.plot}")
+        plot_run(result, png)
+        print(f"wrote {png}")
     if args.metrics:
         print(metrics_mod.format_table(metrics_mod.loop_metrics(result)))
     return 0
@@ -152,7 +177,13 @@ def cmd_characterise(args: argparse.Namespace) -> int:
     from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, LOAD_CASES_KG
 
     from . import characterisation as ch
+    from .cli_checks import output_folder
 
+    try:
+        ch.check_ramp(args.peak_mA, step=args.step)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    out = output_folder(args.out)
     parameters: dict[str, float] = {}
     if args.load == "spring":
         parameters.update(BIAS_SPRING)
@@ -163,14 +194,12 @@ def cmd_characterise(args: argparse.Namespace) -> int:
         parameters[name] = value
     fmu = _wire_fmu(args.fmu)
     result = ch.run_ramp(fmu, parameters, peak_mA=args.peak_mA, step=args.step)
-    out = Path(args.out)
     stem = f"characterisation_{args.load}{'MPa' if args.load != 'spring' else ''}"
-    ch.write_results(result, out / f"{stem}.csv")
     title = (
         f"SmaWire ramp 0-{args.peak_mA:g}-0 mA at {ch.RAMP_RATE_MA_PER_S} mA/s, load {args.load}"
         + (" MPa" if args.load != "spring" else " (bias spring)")
     )
-    ch.plot(result, out / f"{stem}.png", title)
+    ch.write_all(result, out / f"{stem}.csv", out / f"{stem}.png", title)
     reference = {}
     if args.load == "140" and not args.set:
         d = DEFAULTS
@@ -287,8 +316,15 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error (the rule for every error of the CLI)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="sma-cosim",
         description="FMI/SSP co-simulation of the thesis's SMA wire actuator loops.",
     )
@@ -433,9 +469,19 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum, frame) -> None:
+    raise KeyboardInterrupt  # unwinds like Ctrl-C: no half-written file stays behind
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    import signal
+    import threading
+
+    restore = None
+    if threading.current_thread() is threading.main_thread():
+        restore = signal.signal(signal.SIGTERM, _terminated)
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -448,7 +494,12 @@ def main(argv: list[str] | None = None) -> int:
         message = " ".join(str(exc).split()) or type(exc).__name__
         print(f"sma-cosim {args.command}: error: {message}", file=sys.stderr)
         return code
+    finally:
+        if restore is not None:
+            signal.signal(signal.SIGTERM, restore)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # `python3 -m harness.cli`: run the importable module, so that
+    from harness.cli import main as _main  # its UsageError is the one cli_* modules raise
+
+    sys.exit(_main())

@@ -26,6 +26,7 @@ import math
 import tempfile
 import time as _time
 import zipfile
+import zlib
 from ctypes import c_double, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,8 +37,8 @@ from fmpy import read_model_description
 
 from fmus._runtime.units import UNITS
 
+from . import bounds, ssv
 from . import ssd as ssd_mod
-from . import ssv
 from .fmi_host import FmuCallError, SlaveInstance
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -59,14 +60,32 @@ class Package:
 
     def resolve(self, source: str, where: str) -> Path:
         candidate = (self.root / source).resolve()
+        if not candidate.is_relative_to(self.root.resolve()):  # issue 16, item 12
+            raise ssd_mod.SspError(where, f"source {source!r} lies outside the package")
         if not candidate.is_file():
             raise ssd_mod.SspError(where, f"{source} not found in {self.path}")
+        if candidate.suffix.lower() == ".fmu":
+            problem = _fmu_problem(candidate)
+            if problem:
+                raise ssd_mod.SspError(where, f"{source} in {self.path} {problem}")
         return candidate
 
     def close(self) -> None:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+
+
+def _fmu_problem(fmu: Path) -> str | None:
+    """Why a file cannot be an FMU (not a whole zip archive with a model description)."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            if "modelDescription.xml" not in archive.namelist():
+                return "is not an FMU: it has no modelDescription.xml"
+            bad = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:
+        return f"is not an FMU (zip archive): {exc}"
+    return f"is corrupt: member {bad} fails its CRC check" if bad else None
 
 
 def open_package(path: Path | str) -> Package:
@@ -76,8 +95,12 @@ def open_package(path: Path | str) -> Package:
         root = path
     elif path.is_file() and zipfile.is_zipfile(path):
         tmp = tempfile.TemporaryDirectory(prefix="sma_cosim_ssp_")
-        with zipfile.ZipFile(path) as zf:
-            zf.extractall(tmp.name)
+        try:
+            with zipfile.ZipFile(path) as zf:
+                zf.extractall(tmp.name)
+        except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:  # issue 16: name it
+            tmp.cleanup()
+            raise ssd_mod.SspError(str(path), f"cannot unpack: {exc}") from None
         root = Path(tmp.name)
     elif path.is_file():
         raise ssd_mod.SspError(str(path), "not an SSP archive (zip) or a folder")
@@ -163,9 +186,12 @@ def _coerce(value, var, where: str):
             number = float(value)
         except (TypeError, ValueError):
             raise MasterError(f"{where}: {value!r} is not an integer") from None
-        if number != int(number):
+        if not math.isfinite(number) or number != int(number):
             raise MasterError(f"{where}: {value!r} is not an integer")
-        return int(number)
+        try:  # issue 16: fmpy's setInteger would wrap it at 32 bits
+            return bounds.int32(int(value) if isinstance(value, int) else int(number), where)
+        except bounds.BoundError as exc:
+            raise MasterError(str(exc)) from None
     if var.type == "Boolean":
         if isinstance(value, str):
             if value.lower() not in ("true", "false", "1", "0"):
@@ -203,6 +229,10 @@ class Simulation:
             raise MasterError(f"step {self.step!r} s must be a positive number")
         if not (math.isfinite(self.stop) and self.stop > self.start):
             raise MasterError(f"stop time {self.stop!r} s must be after the start {self.start}")
+        try:  # issue 16: at least one step, at most bounds.MAX_STEPS, before any work
+            bounds.steps(self.start, self.stop, self.step)
+        except bounds.BoundError as exc:
+            raise MasterError(str(exc)) from None
         self.descriptions = {}
         self.fmu_paths = {}
         for comp in system.components:
@@ -240,6 +270,9 @@ class Simulation:
                 f"order {','.join(self.order)} must name each of {', '.join(names)} exactly once"
             )
         self.record = record
+        # issue 16: what makes an instance, (FMU path, name) -> SlaveInstance; a sweep lends
+        # reset instances instead (harness.sweeps.execute) so points leak nothing
+        self.instance_factory = SlaveInstance
 
     def _check_connections(self, system):
         checked = []
@@ -354,7 +387,7 @@ class Simulation:
 
     def _instantiate(self, comp) -> _Unit:
         try:
-            instance = SlaveInstance(self.fmu_paths[comp.name], comp.name)
+            instance = self.instance_factory(self.fmu_paths[comp.name], comp.name)
         except FmuCallError as exc:
             raise MasterError(f"component {comp.name}: {exc}") from None
         try:
