@@ -2,14 +2,16 @@
 
 Entries are sorted, with the zip format's earliest timestamp and fixed permissions, so the
 same content always gives the same bytes (a rebuild does not invalidate anything that
-hashes the files, such as a sweep's finished points). The archive is written next to its
-target and moved over it only when complete, after an optional check: a failed or
-interrupted write never leaves a partial or mismatched file.
+hashes the files, such as a sweep's finished points). The archive is written through
+`atomic.replacing` and moved over its target only when complete, after an optional check:
+a failed or interrupted write never leaves a partial or mismatched file.
 """
 
 import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
+
+from .atomic import replacing
 
 FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 
@@ -26,17 +28,13 @@ def _entry(name: str) -> zipfile.ZipInfo:
 def write_zip(
     target: Path, content: Mapping[str, bytes], check: Callable[[Path], None] | None = None
 ) -> Path:
-    """Write `content` ({name in the archive: bytes}) to `target`; `check(partial)` may
-    raise to refuse the archive, leaving any existing `target` as it was."""
+    """Write `content` ({name in the archive: bytes}) to `target` atomically; `check(partial)`
+    may raise to refuse the archive, leaving any existing `target` as it was."""
     target = Path(target)
-    partial = target.with_name(f".{target.stem}.partial{target.suffix}")
-    try:
+    with replacing(target) as partial:
         with zipfile.ZipFile(partial, "w") as zf:
             for name in sorted(content):
                 zf.writestr(_entry(name), content[name])
         if check is not None:
             check(partial)
-        partial.replace(target)
-    finally:
-        partial.unlink(missing_ok=True)
     return target
