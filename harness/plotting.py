@@ -14,6 +14,15 @@ def _unit(column: str) -> str:
     return UNITS.get(name, UNITS.get(name.replace("wire_", ""), ""))
 
 
+def _quantity(column: str) -> str:
+    return column.split(".")[-1]
+
+
+def _source(column: str) -> str:
+    """Where a true (plant) output comes from, in words."""
+    return "end-effector" if column.startswith("mechanism.") else "wire"
+
+
 def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
     import matplotlib
 
@@ -32,30 +41,78 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
     )
     t = result["time"]
     for ax, (command, response, label) in zip(axes[:, 0], loops, strict=False):
+        quantity = _quantity(response)
         unit = _unit(response)
         reading = measured_column(response)
-        shown = reading if reading in result.columns else response
-        ax.plot(t, result[shown], color="tab:blue", lw=1, label=f"measured {shown}")
+        # The plant's own output (what the metrics judge) wide and pale underneath, the
+        # DAQ's reading thin and dark on top: where they agree both stay visible.
+        ax.plot(
+            t,
+            result[response],
+            color="tab:green",
+            lw=2.6,
+            alpha=0.45,
+            zorder=2,
+            label=f"true {quantity} ({_source(response)})",
+        )
+        if reading in result.columns and reading != response:
+            ax.plot(
+                t,
+                result[reading],
+                color="tab:blue",
+                lw=0.7,
+                alpha=0.9,
+                zorder=3,
+                label=f"measured {quantity} (DAQ)",
+            )
+        what = f"{quantity} command" + (" (from the strain map)" if command == "map.output" else "")
         ax.plot(
             t,
             result[command],
             color="k",
-            lw=1.2,
+            lw=1.1,
             ls="--",
             drawstyle="steps-post",
-            label=f"command {command}",
+            zorder=4,
+            label=what,
         )
-        if shown != response:  # the plant's own output, which the metrics judge
-            ax.plot(
-                t, result[response], color="tab:green", lw=0.8, alpha=0.8, label=f"true {response}"
-            )
-        ax.set_ylabel(f"{label.split(' ')[0]} ({unit})")
+        ax.set_ylabel(f"{quantity} ({unit})")
+        ax.set_title(label, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     ax = axes[-1, 0]
-    for column, style in (("load.current", "tab:red"), ("controller.current_command", "0.5")):
-        if column in result.columns:
-            ax.plot(t, result[column], color=style, lw=0.9, label=column)
+    # The load's current under the controller's command: drawn wide and pale, the command
+    # thin and dashed on top, so a load that follows exactly does not hide the command.
+    if "load.current" in result.columns:
+        ax.plot(
+            t,
+            result["load.current"],
+            color="tab:red",
+            lw=2.2,
+            alpha=0.5,
+            zorder=2,
+            label="load current",
+        )
+    if "controller.current_command" in result.columns:
+        ax.plot(
+            t,
+            result["controller.current_command"],
+            color="k",
+            lw=0.7,
+            ls="--",
+            zorder=3,
+            label="current command",
+        )
+    elif not loops and "command.command" in result.columns:  # open loop: the command source
+        ax.plot(
+            t,
+            result["command.command"],
+            color="k",
+            lw=0.7,
+            ls="--",
+            zorder=3,
+            label="current command",
+        )
     ax.set_ylabel("current (mA)")
     ax.set_xlabel("time (s)")
     ax.grid(alpha=0.3)

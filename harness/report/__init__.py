@@ -18,18 +18,11 @@ from pathlib import Path
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
 from .. import ssv
-from ..actuator import (
-    THESIS_ACTUATOR,
-    THESIS_CURRENT_LIMIT_MA,
-    THESIS_MAX_DISPLACEMENT_MM,
-    THESIS_MAX_STRAIN_PCT,
-)
-from ..catalogue import PARAMETERS
-from . import figures, page, plan, runs
+from ..actuator import THESIS_ACTUATOR
+from ..catalogue import LOOPS, PARAMETERS
+from . import figures, findings, page, plan, runs, thesis
+from . import ramps as ramp_stats
 
-#: Acceptance of the actuator characterisation (issue 9): 12.1 mm within 0.5 mm.
-DISPLACEMENT_TOLERANCE_MM = 0.5
-BODE_SLOW_HZ, BODE_FAST_HZ = 0.05, 1.0  # issue 9: within 3 dB at 0.05 Hz, < -6 dB by 1 Hz
 TOOLS = ("sma-cosim", "fmpy", "pythonfmu", "numpy", "scipy", "pandas", "matplotlib", "lxml")
 
 
@@ -64,88 +57,174 @@ def _figures(results: list[runs.LoopResult], out: Path, kinds: set[str]) -> str:
 
 
 def _summary(loops, ramps, bode_result, wall: float) -> str:
-    actuator = next((r for r in ramps if r.label == plan.ACTUATOR), None)
-    rows = []
-    if actuator is not None:
-        d = actuator.summary["max displacement, true (mm)"]
-        ok = abs(d - THESIS_MAX_DISPLACEMENT_MM) <= DISPLACEMENT_TOLERANCE_MM
-        rows.append(
-            [
-                f"actuator max displacement at {THESIS_CURRENT_LIMIT_MA:g} mA",
-                f"{d:.2f} mm ({100 * d / THESIS_ACTUATOR.length_mm:.2f} %), "
-                f"LVDT {actuator.summary['max displacement, LVDT (mm)']:.2f} mm; wires "
-                f"{actuator.summary['max wire contraction (mm)']:.2f} mm less "
-                f"{100 * THESIS_ACTUATOR.stroke_loss:.1f} % bending losses (calibrated)",
-                f"{THESIS_MAX_DISPLACEMENT_MM:g} mm ({THESIS_MAX_STRAIN_PCT:g} %)",
-                "within 0.5 mm" if ok else "NOT within 0.5 mm",
-            ]
-        )
-    for r in loops:
-        if r.run.plant == plan.ACTUATOR and r.run.feedback == "strain":
-            settled = sum(m.settled for m in r.metrics)
-            rows.append(
-                [
-                    f"actuator strain {r.run.controller}: steps settled (2 %)",
-                    f"{settled} of {len(r.metrics)}" if r.error is None else "run failed",
-                    "settles on every step (issue 9)",
-                    "yes" if r.error is None and settled == len(r.metrics) else "no",
-                ]
-            )
-    by_f = {p.frequency: p.magnitude["strain"] for p in bode_result.points}
-    if BODE_SLOW_HZ in by_f and BODE_FAST_HZ in by_f:
-        slow, fast = by_f[BODE_SLOW_HZ], by_f[BODE_FAST_HZ]
-        f3 = bode_result.crossing_Hz
-        rows.append(
-            [
-                "Bode strain magnitude",
-                f"{slow:+.2f} dB at {BODE_SLOW_HZ:g} Hz, {fast:+.2f} dB at {BODE_FAST_HZ:g} Hz; "
-                + (f"-3 dB at {f3:.2f} Hz" if f3 is not None else "no -3 dB crossing"),
-                "full cycle up to about 0.3 Hz",
-                "within 3 dB, then below -6 dB" if slow > -3.0 and fast < -6.0 else "no",
-            ]
-        )
+    """The "Not reproduced" list first (derived, each entry linking to its evidence), then
+    the counts."""
+    found = (
+        findings.unsettled(loops)
+        + findings.table_9(loops)
+        + findings.ramps(ramps)
+        + findings.bode(bode_result)
+    )
     settled = sum(m.settled for r in loops for m in r.metrics)
     total = sum(len(r.metrics) for r in loops)
-    rows.append(["closed-loop steps settled (all runs)", f"{settled} of {total}", "-", "-"])
+    matched, compared = findings.compared(loops, ramps)
     failed = [r.run.key for r in loops if r.error is not None]
-    rows.append(["runs that failed", ", ".join(failed) or "none", "-", "-"])
-    rows.append(["report wall time", f"{wall:.0f} s", "-", "-"])
-    return page.table(["figure", "this run", "thesis", "verdict"], rows)
+    rows = [
+        ["closed-loop runs", f"{len(loops)} ({len(failed)} failed)"],
+        ["command steps settled (2 % band)", f"{settled} of {total}"],
+        ["thesis values and step metrics matched", f"{matched} of {compared}"],
+        ["report wall time", f"{wall:.0f} s"],
+    ]
+    return (
+        page.heading(3, "Not reproduced")
+        + "<p>Derived from this run: every run that failed, every command step that did not "
+        "settle into its 2 % band, every thesis value (<code>harness/report/thesis.py</code>, "
+        f"from {page.esc(thesis.THESIS)}) outside its match band. Each entry links to its "
+        "evidence.</p>"
+        + findings.html_list(found)
+        + page.heading(3, "In numbers")
+        + page.table(["figure", "this run"], rows, "This run at a glance")
+    )
+
+
+def _units() -> dict[str, dict[str, str]]:
+    """Declared units of every FMU parameter, per FMU: '' where it depends on the loop."""
+    from ..build import discover
+
+    return {
+        s.identifier: {v.name: v.unit or "" for v in s.slave_class.variables} for s in discover()
+    }
+
+
+def _component_units(loop: str, units: dict[str, dict[str, str]]) -> dict[str, str]:
+    system = LOOPS[loop].build()
+    return {
+        f"{c.name}.{name}": unit
+        for c in system.components
+        for name, unit in units.get(Path(c.source).stem, {}).items()
+    }
+
+
+def _set_units(path: Path, units: dict[str, dict[str, str]]) -> dict[str, str]:
+    """Units of a parameter set's names: `wire.mass` by its component, bare names by the
+    FMU the set is for (its file name: feedforward_* or map_*)."""
+    fmu = {"feedforward": "PIFeedForward", "map": "CommandMap"}.get(path.stem.split("_")[0])
+    by_component = {"wire": "SmaWire", "load": "ElectronicLoad", "daq": "Daq"}
+    out = {}
+    for name in ssv.read(path):
+        component, _, bare = name.rpartition(".")
+        owner = by_component.get(component) if component else fmu
+        out[name] = units.get(owner or "", {}).get(bare, "")
+    return out
+
+
+_UNITS_NOTE = (
+    "Units as the FMUs declare them; blank where the unit depends on the loop (gains, "
+    "polynomial coefficients)."
+)
 
 
 def _model_section(loops: list[runs.LoopResult], versions: dict[str, str]) -> str:
+    units = _units()
+    wire_units = units.get("SmaWire", {})
     parts = [
-        "<p>Wire plant (<code>fmus/sma_wire/model.py</code>, spec 2.2): one state, the "
+        "<p>Wire plant (<code>fmus/sma_wire/model.py</code>): one state, the "
         "austenite fraction x; sigmoid heating and cooling branches in current with memory "
-        "(horizontal minor loops), rate limits from the thesis's strain rates, resistance and "
-        "Joule power per metre from x and the current, Clausius-Clapeyron load dependence "
-        "through a steady heat balance. Bench: electronic load (driver gain, 16-bit DAC, "
-        "2 Hz critically damped), DAQ (16-bit, 100 Hz, noise, 3rd-order 5 Hz low-pass). "
-        "Controllers: PI, PI + feed-forward (inverse models fitted on the plant), NARMA-L2 "
-        "where built. Master: fmpy, fixed step, Gauss-Seidel.</p>",
-        "<h3>Wire model defaults</h3>",
-        page.table(["parameter", "value"], [[k, repr(v)] for k, v in WIRE.items()]),
-        "<h3>Parameters applied, per plant (first loop run on it)</h3>",
+        "(tilted minor loops), rate limits from the thesis's strain rates, a 1 s heat balance, "
+        "resistance and Joule power per metre from x and the current, Clausius-Clapeyron load "
+        "dependence through a steady heat balance. Bench: electronic load (driver gain, 16-bit "
+        "DAC, 2 Hz critically damped), DAQ (16-bit, 100 Hz, noise, 3rd-order 5 Hz low-pass). "
+        "Controllers: PI, PI + feed-forward (inverse models fitted on the plant), NARMA-L2. "
+        "Master: fmpy, fixed step, Gauss-Seidel.</p>",
+        page.heading(3, "Wire model defaults"),
+        page.table(
+            ["parameter", "value", "unit"],
+            [[k, page.short(v), wire_units.get(k, "")] for k, v in WIRE.items()],
+            "Wire FMU parameter defaults (SmaWire). " + _UNITS_NOTE,
+        ),
+        page.heading(3, "Parameters applied, per plant"),
+        "<p>The parameters of the first loop run on each plant.</p>",
     ]
     seen = set()
     for r in loops:
         if r.error is None and r.run.plant not in seen:
             seen.add(r.run.plant)
+            caption = f"{page.esc(r.run.plant)}: {page.esc(r.run.loop)}. {_UNITS_NOTE}"
             parts.append(
                 f"<details><summary>{page.esc(r.run.plant)} ({page.esc(r.run.loop)})"
-                f"</summary>{page.parameters_table(r.meta)}</details>"
+                f"</summary>"
+                f"{page.parameters_table(r.meta, _component_units(r.run.loop, units), caption)}"
+                "</details>"
             )
-    parts.append("<h3>Parameter sets (<code>ssp/parameters/</code>)</h3>")
+    parts.append(page.heading(3, "Parameter sets (ssp/parameters/)"))
     for path in sorted(PARAMETERS.glob("*.ssv")):
         values = ssv.read(path)
+        set_units = _set_units(path, units)
         parts.append(
             f"<details><summary>{page.esc(path.name)}</summary>"
-            + page.table(["parameter", "value"], [[k, repr(v)] for k, v in values.items()])
+            + page.table(
+                ["parameter", "value", "unit"],
+                [[k, page.short(v), set_units.get(k, "")] for k, v in values.items()],
+                f"{page.esc(path.name)}. {_UNITS_NOTE}",
+            )
             + "</details>"
         )
-    parts.append("<h3>Tool versions</h3>")
-    parts.append(page.table(["tool", "version"], [[k, v] for k, v in versions.items()]))
+    parts.append(page.heading(3, "Tool versions"))
+    parts.append(
+        page.table(
+            ["tool", "version"], [[k, v] for k, v in versions.items()], "Tools this run used"
+        )
+    )
     return "".join(parts)
+
+
+def _characterisation(ramps: list[runs.RampResult], out: Path) -> str:
+    parts = [
+        f"<p>Statistics and resistance curves of DAQ-measured ramps over currents of at least "
+        f"{ramp_stats.VALID_MIN_MA:g} mA: resistance is measured as V/I, which near 0 mA "
+        "divides the DAQ's noise by almost nothing. The wire FMU alone computes its "
+        "resistance at any current, as the thesis's model did. The thesis's polynomials are "
+        "drawn over the range they were fitted on.</p>"
+    ]
+    for r in ramps:
+        parts.append(heading_for_ramp(r))
+        parts.append(page.ramp_table(r))
+        parts.append(page.image(r.png, out, f"{r.label}: {r.source}"))
+    return "".join(parts)
+
+
+def heading_for_ramp(r: runs.RampResult) -> str:
+    return page.heading(3, f"Ramp: {r.label}", page.ramp_id(r.label))
+
+
+def _bode(bode_result: runs.BodeResult, out: Path) -> str:
+    f3 = bode_result.crossing_Hz
+    text = (
+        f"<p>Strain magnitude crosses -3 dB at <b>{f3:.2f} Hz</b>.</p>"
+        if f3 is not None
+        else "<p>Strain magnitude does not cross -3 dB in the range run.</p>"
+    )
+    at = {p.frequency: p.magnitude["strain"] for p in bode_result.points}
+    full = thesis.BODE_FULL_CYCLE_HZ
+    if full in at:
+        verdict = "matches" if thesis.BODE_FULL_CYCLE.matches(at[full]) else "does not match"
+        text += (
+            f"<p>At {full:g} Hz the strain swing is {at[full]:+.2f} dB of the full 0-2.95 %: "
+            f"this {verdict} the thesis's model ({page.esc(thesis.BODE_FULL_CYCLE.shown())}; "
+            f"band {thesis.BODE_FULL_CYCLE.low:g} to {thesis.BODE_FULL_CYCLE.high:g} dB).</p>"
+        )
+    if bode_result.bench is not None:
+        b = bode_result.bench
+        text += (
+            f"<p>Through the bench (catalogue loop <code>bode</code>: electronic load and "
+            f"DAQ) at {b.frequency:g} Hz: strain {b.magnitude['strain']:+.2f} dB, resistance "
+            f"{b.magnitude['resistance']:+.2f} dB, power {b.magnitude['power']:+.2f} dB.</p>"
+        )
+    return (
+        page.image(bode_result.png, out, "Bode analysis of the wire model")
+        + text
+        + page.bode_table(bode_result)
+    )
 
 
 def build_report(
@@ -167,26 +246,10 @@ def build_report(
     bode_result = runs.bode_sweep(ssp_dir, out, quick, say)
     validation = figures.load_validation(loops, out / "load_validation.png")
     wall = time.perf_counter() - start
-    f3 = bode_result.crossing_Hz
-    bode_text = (
-        f"<p>Strain magnitude crosses -3 dB at <b>{f3:.2f} Hz</b>.</p>"
-        if f3 is not None
-        else "<p>Strain magnitude does not cross -3 dB in the range run.</p>"
-    )
-    if bode_result.bench is not None:
-        b = bode_result.bench
-        bode_text += (
-            f"<p>Through the bench (catalogue loop <code>bode</code>: electronic load and "
-            f"DAQ) at {b.frequency:g} Hz: strain {b.magnitude['strain']:+.2f} dB, resistance "
-            f"{b.magnitude['resistance']:+.2f} dB, power {b.magnitude['power']:+.2f} dB.</p>"
-        )
     sections = [
         ("Summary", _summary(loops, ramps, bode_result, wall)),
-        (
-            "Characterisation",
-            page.ramp_table(ramps)
-            + "".join(page.image(r.png, out, f"{r.label}: {r.source}") for r in ramps),
-        ),
+        ("Metrics and units", page.glossary()),
+        ("Characterisation", _characterisation(ramps, out)),
         (
             "Step responses, 140 MPa",
             _figures([r for r in loops if r.run.plant == "140 MPa"], out, set(plan.FEEDBACKS)),
@@ -201,17 +264,14 @@ def build_report(
             f"<p>{page.esc(THESIS_ACTUATOR.wires)} x {THESIS_ACTUATOR.length_mm:g} mm wires, "
             f"{THESIS_ACTUATOR.mass_kg:g} kg ({THESIS_ACTUATOR.stress_MPa:.0f} MPa), in series "
             f"electrically, {THESIS_ACTUATOR.current_limit_mA:g} mA limit, cooling "
-            f"{THESIS_ACTUATOR.rate_cool:.2f} %/s (harness/actuator.py).</p>"
+            f"{THESIS_ACTUATOR.rate_cool:.2f} %/s (harness/actuator.py). Its ramp and "
+            f'maximum displacement: <a href="#{page.ramp_id(plan.ACTUATOR)}">characterisation'
+            "</a>.</p>"
             + _figures(
                 [r for r in loops if r.run.plant == plan.ACTUATOR], out, set(plan.FEEDBACKS)
             ),
         ),
-        (
-            "Bode analysis",
-            page.image(bode_result.png, out, "Bode analysis of the wire model")
-            + bode_text
-            + page.bode_table(bode_result),
-        ),
+        ("Bode analysis", _bode(bode_result, out)),
         ("Per-step tables", page.step_tables(loops)),
         (
             "Model, parameter sets and tool versions",
@@ -220,6 +280,7 @@ def build_report(
     ]
     index = out / "index.html"
     title = "sma-cosim: reproduction report of the thesis" + (" (quick)" if quick else "")
-    index.write_text(page.document(title, sections), encoding="utf-8")
+    intro = f"<p>The thesis: {page.esc(thesis.THESIS)}.</p>"
+    index.write_text(page.document(title, sections, intro), encoding="utf-8")
     say(f"report: {len(loops)} loops, {wall:.0f} s")
     return Report(index, [r.run.key for r in loops if r.error is not None])

@@ -49,12 +49,12 @@ def load_validation(results: list[LoopResult], png: Path) -> Path | None:
                 "k--",
                 lw=1,
                 drawstyle="steps-post",
-                label="command",
+                label=f"{feedback} command",
             )
             for r in cell:
                 color = COLORS.get(r.run.plant, "0.5")
                 t, y = r.trace["time"], r.trace["measured"]
-                ax.plot(t, y, color=color, lw=0.8, label=r.run.plant)
+                ax.plot(t, y, color=color, lw=0.8, label=f"measured (DAQ), {r.run.plant}")
             ax.set_title(f"{feedback}: {controller}", fontsize=9)
             ax.set_ylabel(f"{feedback} ({UNITS[feedback]})")
             ax.grid(alpha=0.3)

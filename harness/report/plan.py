@@ -26,6 +26,7 @@ QUICK_LOOPS = (
     "resistance_pi_ki35",
     "power_pi_ki49",
     "strain_via_resistance",
+    "strain_via_power_branches",
     "actuator_strain_pi",
 )
 QUICK_LOAD_LOOPS = ("strain_pi_ki55",)
@@ -34,7 +35,7 @@ QUICK_STOP = 100.0  # s: the first two command steps of each profile
 
 _PI = re.compile(r"^(?:actuator_)?(strain|resistance|power)_pi(?:_ki(\d+))?$")
 _OTHER = re.compile(r"^(?:actuator_)?(strain|resistance|power)_(piff|narma)$")
-_VIA = re.compile(r"^strain_via_(resistance|power)$")
+_VIA = re.compile(r"^strain_via_(resistance|power)(_branches)?$")
 _KI = re.compile(r"\bKi (\d+)")  # in a loop's summary (the actuator's names carry no Ki)
 
 
@@ -69,7 +70,8 @@ def classify(name: str) -> tuple[str, str] | None:
     if m := _OTHER.match(name):
         return m.group(1), {"piff": "PI + feed-forward", "narma": "NARMA-L2"}[m.group(2)]
     if m := _VIA.match(name):
-        return "indirect", f"strain via {m.group(1)}"
+        maps = " (branch maps)" if m.group(2) else ""
+        return "indirect", f"strain via {m.group(1)}{maps}"
     return None
 
 

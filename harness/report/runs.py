@@ -18,6 +18,7 @@ from ..actuator import THESIS_CURRENT_LIMIT_MA, characterisation_stop
 from ..master import run
 from ..metrics import StepMetrics, loop_metrics, true_output
 from ..plotting import plot_run
+from . import ramps
 from .plan import ACTUATOR, LoopRun
 
 Progress = Callable[[str], None]
@@ -30,7 +31,7 @@ RAMPS = {
     "210 MPa": ({"mass": LOAD_CASES_KG[210]}, ch.PEAK_MA),
     "spring": (BIAS_SPRING, SPRING_PEAK_MA),
 }
-KEPT = ("time", "command.command", "load.current", "wire.strain")
+KEPT = ("time", "command.command", "controller.current_command", "load.current", "wire.strain")
 
 
 @dataclass
@@ -118,9 +119,15 @@ def wire_ramps(fmu_dir: Path, out: Path, quick: bool, progress: Progress | None 
         start = time.perf_counter()
         table = ch.run_ramp(fmu_dir / "SmaWire.fmu", parameters, peak_mA=peak, rate=rate)
         png = out / f"characterisation_{label.replace(' ', '')}.png"
-        ch.plot(table, png, f"Wire FMU, ramp 0-{peak:g}-0 mA at {rate:g} mA/s, {label}")
+        title = f"Wire FMU, ramp 0-{peak:g}-0 mA at {rate:g} mA/s, {label}"
+        ramps.plot(table, png, title, measured=False)
         results.append(
-            RampResult(label, png, ch.summary(table), f"wire FMU alone (fmpy), {rate:g} mA/s")
+            RampResult(
+                label,
+                png,
+                ramps.summary(table, measured=False),
+                f"wire FMU alone (fmpy), {rate:g} mA/s",
+            )
         )
         _say(progress, f"characterisation {label}: {time.perf_counter() - start:.1f} s")
     return results
@@ -146,8 +153,9 @@ def bench_ramps(ssp_dir: Path, out: Path, quick: bool, progress: Progress | None
         )
         table = ramp_table(frame, "daq")
         png = out / f"{loop}.png"
-        ch.plot(table, png, f"{loop}: ramp 0-{peak:g}-0 mA at {rate:g} mA/s, DAQ-measured")
-        summary = ch.summary(table)
+        title = f"{loop}: ramp 0-{peak:g}-0 mA at {rate:g} mA/s, DAQ-measured"
+        ramps.plot(table, png, title, measured=True)
+        summary = ramps.summary(table, measured=True)
         summary["max displacement, LVDT (mm)"] = float(frame["daq.displacement"].max())
         true = true_output(frame, "daq.displacement")  # the end-effector's on the actuator
         summary["max displacement, true (mm)"] = float(frame[true].max())

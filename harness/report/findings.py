@@ -1,0 +1,222 @@
+"""The report's "Not reproduced" list, derived from this run's results and the thesis's
+values (harness/report/thesis.py), never written by hand: every run that failed, every
+command step that did not settle (named, with what the run shows about why), every thesis
+number outside its match band. Each entry links to the table that is its evidence."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..metrics import StepMetrics
+from . import page, thesis
+from .runs import BodeResult, LoopResult, RampResult
+
+CURRENT = "controller.current_command"
+LIMIT_TOLERANCE_MA = 0.5  # a current within this of its run's extreme is held at a limit
+
+
+@dataclass(frozen=True)
+class Finding:
+    title: str
+    anchor: str  # id of the evidence in the page
+    details: list[str] = field(default_factory=list)
+
+
+def _tail(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """The steady-state window of a step (metrics: the last 20 %, at least 5 s)."""
+    length = end - start
+    return (t >= end - max(5.0, 0.2 * length)) & (t < end)
+
+
+def _why(r: LoopResult, m: StepMetrics, end: float) -> str:
+    """What the run shows about an unsettled step."""
+    trace = r.trace
+    if CURRENT in trace.columns:
+        t = trace["time"].to_numpy()
+        current = trace[CURRENT].to_numpy()
+        held = current[_tail(t, m.start, end)]
+        if held.size and np.ptp(held) <= LIMIT_TOLERANCE_MA:
+            level = float(held.mean())
+            if level > LIMIT_TOLERANCE_MA and abs(level - current.min()) <= LIMIT_TOLERANCE_MA:
+                return (
+                    f"the controller holds its {level:.0f} mA current floor to the end of the "
+                    f"step: the command needs less current than that, so the response stays "
+                    f"{m.steady_state_error:.1f} % of the step off"
+                )
+            if abs(level - current.max()) <= LIMIT_TOLERANCE_MA:
+                return (
+                    f"the controller holds its {level:.0f} mA upper limit to the end of the "
+                    "step: the command needs more current than that"
+                )
+    if not page._inner(m.signal) and r.run.feedback == "indirect":
+        inner = [s for s in r.metrics if page._inner(s.signal) and abs(s.start - m.start) < 1e-9]
+        if inner and inner[0].settled:
+            return (
+                "the inner loop settled on the map's command, so the strain error is the "
+                "map's: on the branch the wire is on, that command gives another strain "
+                "(hysteresis)"
+            )
+    if m.steady_state_error > 2.0:
+        return f"it ends {m.steady_state_error:.1f} % of the step off, outside the 2 % band"
+    return "it is still leaving the 2 % band at the end of the step (ringing or drifting)"
+
+
+def _end(r: LoopResult, m: StepMetrics) -> float:
+    later = sorted(s.start for s in r.metrics if s.signal == m.signal and s.start > m.start)
+    if later:
+        return later[0]
+    return float(r.trace["time"].iloc[-1]) if len(r.trace) else m.start
+
+
+def unsettled(loops: list[LoopResult]) -> list[Finding]:
+    found = []
+    for r in loops:
+        if r.error is not None:
+            found.append(
+                Finding(
+                    f"{r.run.key} ({r.run.plant}, {r.run.controller}): the run failed",
+                    page.step_table_id(r.run.plant, r.run.feedback),
+                    [r.error],
+                )
+            )
+            continue
+        bad = [m for m in r.metrics if not m.settled]
+        if not bad:
+            continue
+        unit = page.UNITS[r.run.feedback]
+        details = []
+        for m in bad:
+            inner = page._inner(m.signal)
+            what = f"{m.signal}: " if r.run.feedback == "indirect" else ""
+            to = f"{page.step_from(m):.4g} → {m.command:.4g}"
+            details.append(
+                f"{what}t = {m.start:g} s, {to}{'' if inner else ' ' + unit}: "
+                + _why(r, m, _end(r, m))
+            )
+        anchor = page.step_table_id(
+            r.run.plant, r.run.feedback, inner=all(page._inner(m.signal) for m in bad)
+        )
+        found.append(
+            Finding(
+                f"{r.run.key} ({r.run.plant}, {r.run.controller}): {len(bad)} of "
+                f"{len(r.metrics)} steps did not settle",
+                anchor,
+                details,
+            )
+        )
+    return found
+
+
+def table_9(loops: list[LoopResult]) -> list[Finding]:
+    """Strain steps at 140 MPa whose metrics are outside the match band of Table 9."""
+    found = []
+    names = {"sse": "ss err", "overshoot": "overshoot", "rise95": "rise95", "settle2": "settle2"}
+    for r in loops:
+        if r.error is not None or r.run.plant != "140 MPa":
+            continue
+        details, compared = [], 0
+        for m in r.metrics:
+            row = page.thesis_row(r.run.loop, r.run.plant, m)
+            if row is None:
+                continue
+            ours = {
+                "sse": m.steady_state_error,
+                "overshoot": m.overshoot,
+                "rise95": m.rise_time,
+                "settle2": m.settling_time,
+            }
+            for name, value in ours.items():
+                compared += 1
+                if thesis.metric_matches(name, value, getattr(row, name)):
+                    continue
+                unit = "%" if name in ("sse", "overshoot") else "s"
+                shown = "never" if value is None else f"{value:.{1 if unit == '%' else 2}f}"
+                details.append(
+                    f"{row.start:g} → {row.target:g} %: {names[name]} {shown} {unit} against "
+                    f"{getattr(row, name):g} {unit}"
+                )
+        if details:
+            found.append(
+                Finding(
+                    f"{r.run.loop} against {thesis.TABLE_9}: {len(details)} of {compared} "
+                    "metrics outside the match band",
+                    page.step_table_id(r.run.plant, r.run.feedback),
+                    details,
+                )
+            )
+    return found
+
+
+def ramps(results: list[RampResult]) -> list[Finding]:
+    found = []
+    for r in results:
+        details = []
+        for key, value in thesis.RAMP_VALUES.get(r.label, {}).items():
+            if key in r.summary and not value.matches(r.summary[key]):
+                unit = value.unit
+                details.append(
+                    f"{key.removesuffix(f' ({unit})')}: {page.num(r.summary[key], unit)} against "
+                    f"{value.shown()} (band {page.num(value.low, unit)} to "
+                    f"{page.num(value.high, unit)}; {value.source})"
+                )
+        if details:
+            found.append(
+                Finding(
+                    f"characterisation, {r.label}: {len(details)} thesis value(s) not matched",
+                    page.ramp_id(r.label),
+                    details,
+                )
+            )
+    return found
+
+
+def bode(result: BodeResult) -> list[Finding]:
+    at = {p.frequency: p.magnitude["strain"] for p in result.points}
+    value = at.get(thesis.BODE_FULL_CYCLE_HZ)
+    if value is None or thesis.BODE_FULL_CYCLE.matches(value):
+        return []
+    return [
+        Finding(
+            f"Bode: strain {value:+.2f} dB at {thesis.BODE_FULL_CYCLE_HZ:g} Hz against the "
+            f"thesis's {thesis.BODE_FULL_CYCLE.shown()}",
+            page.slug("Bode analysis"),
+        )
+    ]
+
+
+def compared(loops: list[LoopResult], results: list[RampResult]) -> tuple[int, int]:
+    """(matched, compared) thesis values and step metrics of this run."""
+    total = matched = 0
+    for r in results:
+        for key, value in thesis.RAMP_VALUES.get(r.label, {}).items():
+            if key in r.summary:
+                total += 1
+                matched += value.matches(r.summary[key])
+    for r in loops:
+        for m in r.metrics if r.error is None else []:
+            row = page.thesis_row(r.run.loop, r.run.plant, m)
+            if row is None:
+                continue
+            for name, value in (
+                ("sse", m.steady_state_error),
+                ("overshoot", m.overshoot),
+                ("rise95", m.rise_time),
+                ("settle2", m.settling_time),
+            ):
+                total += 1
+                matched += thesis.metric_matches(name, value, getattr(row, name))
+    return matched, total
+
+
+def html_list(findings: list[Finding]) -> str:
+    if not findings:
+        return "<p>Everything this run compares was reproduced.</p>"
+    items = []
+    for f in findings:
+        details = "".join(f"<li>{page.esc(d)}</li>" for d in f.details)
+        items.append(
+            f'<li><a href="#{f.anchor}">{page.esc(f.title)}</a>'
+            + (f"<ul>{details}</ul>" if details else "")
+            + "</li>"
+        )
+    return "<ul>" + "".join(items) + "</ul>"
