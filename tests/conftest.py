@@ -43,3 +43,14 @@ def loop_results(ssp_dir):
         return cache[key]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def quick_report(fmu_dir, ssp_dir, tmp_path_factory) -> Path:
+    """`sma-cosim report --quick` built once per session (test_report, test_report_browser)."""
+    from harness.cli import main
+
+    out = tmp_path_factory.mktemp("report")
+    args = ["report", "--quick", "--out", str(out), "--ssp", str(ssp_dir), "--fmus", str(fmu_dir)]
+    assert main(args) == 0
+    return out

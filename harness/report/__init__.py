@@ -119,8 +119,8 @@ def _set_units(path: Path, units: dict[str, dict[str, str]]) -> dict[str, str]:
 
 
 _UNITS_NOTE = (
-    "Units as the FMUs declare them; blank where the unit depends on the loop (gains, "
-    "polynomial coefficients)."
+    "Units as the FMUs declare them (1: dimensionless); - where the unit depends on the "
+    "loop (gains, polynomial coefficients) or the value is a text."
 )
 
 
@@ -139,7 +139,7 @@ def _model_section(loops: list[runs.LoopResult], versions: dict[str, str]) -> st
         page.heading(3, "Wire model defaults"),
         page.table(
             ["parameter", "value", "unit"],
-            [[k, page.short(v), wire_units.get(k, "")] for k, v in WIRE.items()],
+            [[k, page.short(v), wire_units.get(k) or "-"] for k, v in WIRE.items()],
             "Wire FMU parameter defaults (SmaWire). " + _UNITS_NOTE,
         ),
         page.heading(3, "Parameters applied, per plant"),
@@ -164,7 +164,7 @@ def _model_section(loops: list[runs.LoopResult], versions: dict[str, str]) -> st
             f"<details><summary>{page.esc(path.name)}</summary>"
             + page.table(
                 ["parameter", "value", "unit"],
-                [[k, page.short(v), set_units.get(k, "")] for k, v in values.items()],
+                [[k, page.short(v), set_units.get(k) or "-"] for k, v in values.items()],
                 f"{page.esc(path.name)}. {_UNITS_NOTE}",
             )
             + "</details>"

@@ -346,7 +346,7 @@ def bode_table(b: BodeResult) -> str:
 
 def parameters_table(meta: dict, units: dict[str, str], caption: str) -> str:
     rows = [
-        [f"{component}.{name}", short(value), units.get(f"{component}.{name}", "")]
+        [f"{component}.{name}", short(value), units.get(f"{component}.{name}") or "-"]
         for component, values in meta.get("parameters", {}).items()
         for name, value in values.items()
     ]
@@ -365,6 +365,7 @@ def document(title: str, sections: list[tuple[str, str]], intro: str = "") -> st
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        '<link rel="icon" href="data:,">'  # no favicon request: a 404 in every console
         f"<title>{esc(title)}</title><style>{CSS}</style></head><body>"
         f'<h1>{esc(title)}</h1>{intro}<nav aria-label="contents"><ul>{toc}</ul></nav>'
         f"{body}</body></html>\n"
