@@ -1,7 +1,10 @@
 """`sma-cosim report`: run the whole catalogue and write the reproduction report of the thesis
-(an HTML page and its PNGs): characterisation, step responses of every feedback x controller,
-load validation, indirect strain control, the actuator, the Bode analysis, per-step tables in
-the thesis's layout, and the model, parameter sets and tool versions used.
+(an HTML page and its PNGs). It opens with what is *not* reproduced, derived from this run
+(harness/report/findings.py) against the thesis's numbers (harness/report/thesis.py), then
+the metrics' definitions, the characterisation beside the thesis's values, step responses of
+every feedback x controller, load validation, indirect strain control, the actuator, the Bode
+analysis, per-step tables in the thesis's layout (its measured rows under ours), and the
+model, parameter sets and tool versions used.
 
 Everything is recomputed from the FMUs on each run, so the report follows the models; `quick`
 runs a subset with faster ramps (for the test).

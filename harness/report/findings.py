@@ -48,8 +48,8 @@ def _why(r: LoopResult, m: StepMetrics, end: float) -> str:
                     f"the controller holds its {level:.0f} mA upper limit to the end of the "
                     "step: the command needs more current than that"
                 )
-    if not page._inner(m.signal) and r.run.feedback == "indirect":
-        inner = [s for s in r.metrics if page._inner(s.signal) and abs(s.start - m.start) < 1e-9]
+    if not page.is_inner(m.signal) and r.run.feedback == "indirect":
+        inner = [s for s in r.metrics if page.is_inner(s.signal) and abs(s.start - m.start) < 1e-9]
         if inner and inner[0].settled:
             return (
                 "the inner loop settled on the map's command, so the strain error is the "
@@ -86,7 +86,7 @@ def unsettled(loops: list[LoopResult]) -> list[Finding]:
         unit = page.UNITS[r.run.feedback]
         details = []
         for m in bad:
-            inner = page._inner(m.signal)
+            inner = page.is_inner(m.signal)
             what = f"{m.signal}: " if r.run.feedback == "indirect" else ""
             to = f"{page.step_from(m):.4g} → {m.command:.4g}"
             details.append(
@@ -94,7 +94,7 @@ def unsettled(loops: list[LoopResult]) -> list[Finding]:
                 + _why(r, m, _end(r, m))
             )
         anchor = page.step_table_id(
-            r.run.plant, r.run.feedback, inner=all(page._inner(m.signal) for m in bad)
+            r.run.plant, r.run.feedback, inner=all(page.is_inner(m.signal) for m in bad)
         )
         found.append(
             Finding(
@@ -105,6 +105,16 @@ def unsettled(loops: list[LoopResult]) -> list[Finding]:
             )
         )
     return found
+
+
+def _step_values(m: StepMetrics) -> dict[str, float | None]:
+    """A step's metrics by the names of thesis.StepRow."""
+    return {
+        "sse": m.steady_state_error,
+        "overshoot": m.overshoot,
+        "rise95": m.rise_time,
+        "settle2": m.settling_time,
+    }
 
 
 def table_9(loops: list[LoopResult]) -> list[Finding]:
@@ -119,13 +129,7 @@ def table_9(loops: list[LoopResult]) -> list[Finding]:
             row = page.thesis_row(r.run.loop, r.run.plant, m)
             if row is None:
                 continue
-            ours = {
-                "sse": m.steady_state_error,
-                "overshoot": m.overshoot,
-                "rise95": m.rise_time,
-                "settle2": m.settling_time,
-            }
-            for name, value in ours.items():
+            for name, value in _step_values(m).items():
                 compared += 1
                 if thesis.metric_matches(name, value, getattr(row, name)):
                     continue
@@ -197,12 +201,7 @@ def compared(loops: list[LoopResult], results: list[RampResult]) -> tuple[int, i
             row = page.thesis_row(r.run.loop, r.run.plant, m)
             if row is None:
                 continue
-            for name, value in (
-                ("sse", m.steady_state_error),
-                ("overshoot", m.overshoot),
-                ("rise95", m.rise_time),
-                ("settle2", m.settling_time),
-            ):
+            for name, value in _step_values(m).items():
                 total += 1
                 matched += thesis.metric_matches(name, value, getattr(row, name))
     return matched, total

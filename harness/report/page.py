@@ -167,7 +167,7 @@ def _thesis_cells(row: thesis.StepRow | None) -> list[str]:
     ]
 
 
-def _inner(signal: str) -> bool:
+def is_inner(signal: str) -> bool:
     return signal.endswith("(inner loop)")
 
 
@@ -202,7 +202,7 @@ def step_table(
         if r.error is not None:
             failed.append(r)
             continue
-        signals = [s for s in dict.fromkeys(m.signal for m in r.metrics) if _inner(s) == inner]
+        signals = [s for s in dict.fromkeys(m.signal for m in r.metrics) if is_inner(s) == inner]
         for signal in signals:
             label = (
                 r.run.controller if signal == r.run.feedback else f"{r.run.controller}: {signal}"
