@@ -23,7 +23,9 @@ def _source(column: str) -> str:
     return "end-effector" if column.startswith("mechanism.") else "wire"
 
 
-def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
+def figure(result: pd.DataFrame, title: str | None = None):
+    """The run's matplotlib figure: one panel per command (command, true output, DAQ
+    reading) and the current panel; every axis labelled with its unit."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,6 +124,13 @@ def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
         title
         or f"{meta.get('system', '')}: {meta.get('algorithm', '')}, step {meta.get('step', '')} s"
     )
+    return fig
+
+
+def plot_run(result: pd.DataFrame, png: Path, title: str | None = None) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = figure(result, title)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -26,7 +26,7 @@ body { font-family: sans-serif; max-width: 1400px; margin: 1em auto; padding: 0 
 table { border-collapse: collapse; font-size: 0.85em; }
 caption { text-align: left; font-size: 0.95em; padding: 0.2em 0; caption-side: top; }
 th, td { border: 1px solid #bbb; padding: 2px 6px; text-align: right; overflow-wrap: normal; }
-th { background: #eee; } td.label { text-align: left; }
+th { background: #eee; } td.label, td:first-child { text-align: left; }
 td.bad { background: #fde2e2; } td.good { background: #e3f5e1; }
 td.off { background: #fff0c2; } tr.thesis td { font-style: italic; color: #333; }
 img { max-width: 100%; height: auto; border: 1px solid #ddd; margin: 0.3em 0; }
