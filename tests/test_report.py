@@ -215,3 +215,14 @@ def test_an_unsettled_step_at_the_current_floor_is_explained_from_the_run():
     assert len(found) == 1 and found[0].anchor == page.step_table_id("140 MPa", "power")
     assert "t = 50 s, 4 → 0 W/m" in found[0].details[0]
     assert "100 mA current floor" in found[0].details[0]
+
+
+def test_an_indirect_step_whose_inner_loop_settled_blames_the_map():
+    t = np.arange(0.0, 50.0, 0.01)
+    trace = pd.DataFrame({"time": t, "controller.current_command": 400 + np.sin(t)})
+    strain = StepMetrics("strain (indirect)", 0.0, 1.5, 1.5, 2.3, 25.0, 1.2, None)
+    inner = StepMetrics("resistance (inner loop)", 0.01, 27.0, -2.0, 0.05, 26.0, 1.2, 19.0)
+    run = plan.LoopRun("strain_via_resistance", "140 MPa", "indirect", "strain via resistance")
+    found = findings.unsettled([runs.LoopResult(run, [strain, inner], 1.0, None, trace)])
+    assert "t = 0 s, 0 → 1.5 %" in found[0].details[0]
+    assert "inner loop settled" in found[0].details[0]

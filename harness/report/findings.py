@@ -49,12 +49,13 @@ def _why(r: LoopResult, m: StepMetrics, end: float) -> str:
                     "step: the command needs more current than that"
                 )
     if not page.is_inner(m.signal) and r.run.feedback == "indirect":
-        inner = [s for s in r.metrics if page.is_inner(s.signal) and abs(s.start - m.start) < 1e-9]
+        # the map's command changes one communication step after the strain command
+        inner = [s for s in r.metrics if page.is_inner(s.signal) and 0 <= s.start - m.start < 1]
         if inner and inner[0].settled:
             return (
                 "the inner loop settled on the map's command, so the strain error is the "
                 "map's: on the branch the wire is on, that command gives another strain "
-                "(hysteresis)"
+                f"({m.steady_state_error:.1f} % of the step off: hysteresis)"
             )
     if m.steady_state_error > 2.0:
         return f"it ends {m.steady_state_error:.1f} % of the step off, outside the 2 % band"

@@ -270,14 +270,20 @@ def step_tables(results: list[LoopResult]) -> str:
                     step_table(group, caption=f"{esc(title)}: the strain ({unit})", unit=unit)
                 )
                 parts.append(
-                    f'<p id="{step_table_id(plant, feedback, True)}">Their inner loops (the '
-                    "map's resistance or power command):</p>"
+                    f'<p id="{step_table_id(plant, feedback, True)}">Their inner loops, '
+                    "following the map's resistance or power command:</p>"
                 )
-                parts.append(
-                    step_table(
-                        group, inner=True, caption=f"{esc(title)}: inner loops (Ohm/m or W/m)"
+                for r in group:  # one table each: the inner commands differ per loop
+                    inner_unit = "Ohm/m" if "resistance" in r.run.loop else "W/m"
+                    parts.append(
+                        step_table(
+                            [r],
+                            inner=True,
+                            caption=f"{esc(title)}: the inner loop of {esc(r.run.controller)} "
+                            f"({inner_unit})",
+                            unit=inner_unit,
+                        )
                     )
-                )
             else:
                 title = f"{plant}: {feedback} feedback"
                 parts.append(heading(3, title, step_table_id(plant, feedback)))
