@@ -180,7 +180,12 @@ def test_not_reproduced_names_every_unsettled_step(report):
     settled, total = map(
         int, re.search(r"(\d+) of (\d+)", text.split("settled (2 % band)")[1]).groups()
     )
-    listed = sum(int(n) for n in re.findall(r"(\d+) of \d+ steps did not settle", text))
+    listed = sum(
+        int(n)
+        for n in re.findall(
+            r"(\d+) of \d+ steps(?: \(strain and inner loop\))? did not settle", text
+        )
+    )
     assert listed == total - settled > 0
     assert "thesis Table 9" in text  # the thesis's measured rows stand beside ours
     assert any(label.startswith("PI Ki 55: thesis Table 9") for label in p.labels)

@@ -39,14 +39,15 @@ def _why(r: LoopResult, m: StepMetrics, end: float) -> str:
             level = float(held.mean())
             if level > LIMIT_TOLERANCE_MA and abs(level - current.min()) <= LIMIT_TOLERANCE_MA:
                 return (
-                    f"the controller holds its {level:.0f} mA current floor to the end of the "
-                    f"step: the command needs less current than that, so the response stays "
-                    f"{m.steady_state_error:.1f} % of the step off"
+                    f"the controller asks for less than its {level:.0f} mA current floor to the "
+                    f"end of the step; at the floor the response stays "
+                    f"{m.steady_state_error:.1f} % of the step off: the command is out of reach"
                 )
             if abs(level - current.max()) <= LIMIT_TOLERANCE_MA:
                 return (
-                    f"the controller holds its {level:.0f} mA upper limit to the end of the "
-                    "step: the command needs more current than that"
+                    f"the controller asks for more than its {level:.0f} mA limit to the end of "
+                    f"the step; at the limit the response stays {m.steady_state_error:.1f} % of "
+                    "the step off: the command is out of reach"
                 )
     if not page.is_inner(m.signal) and r.run.feedback == "indirect":
         # the map's command changes one communication step after the strain command
@@ -100,7 +101,9 @@ def unsettled(loops: list[LoopResult]) -> list[Finding]:
         found.append(
             Finding(
                 f"{r.run.key} ({r.run.plant}, {r.run.controller}): {len(bad)} of "
-                f"{len(r.metrics)} steps did not settle",
+                f"{len(r.metrics)} steps"
+                + (" (strain and inner loop)" if r.run.feedback == "indirect" else "")
+                + " did not settle",
                 anchor,
                 details,
             )
