@@ -108,6 +108,12 @@ SPRING: dict[str, Value] = {
 
 #: The built actuator: two 430 mm wires, 1 kg, 750 mA; band: 0.5 mm, the project's own.
 ACTUATOR: dict[str, Value] = {
+    "max strain (%)": _band(
+        THESIS_MAX_STRAIN_PCT,
+        "%",
+        0.1,
+        f"thesis, linear actuator with 1 kg at the {THESIS_CURRENT_LIMIT_MA:g} mA limit",
+    ),
     "max displacement, LVDT (mm)": _band(
         THESIS_MAX_DISPLACEMENT_MM,
         "mm",
