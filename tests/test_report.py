@@ -231,3 +231,18 @@ def test_an_indirect_step_whose_inner_loop_settled_blames_the_map():
     found = findings.unsettled([runs.LoopResult(run, [strain, inner], 1.0, None, trace)])
     assert "t = 0 s, 0 → 1.5 %" in found[0].details[0]
     assert "inner loop settled" in found[0].details[0]
+
+
+def test_a_controller_order_table_9_measured_and_this_run_reverses_is_listed():
+    """Table 9: PI + FF rose faster than PI Ki 55 on 1.5 -> 2.5 % (8 against 17 s)."""
+
+    def result(loop: str, rise: float) -> runs.LoopResult:
+        step = StepMetrics("strain", 50.0, 2.5, 1.0, 0.0, 0.0, rise, 3.0)
+        run = plan.LoopRun(loop, "140 MPa", "strain", loop)
+        return runs.LoopResult(run, [step], 1.0, None, pd.DataFrame())
+
+    reversed_ = findings.rankings([result("strain_pi_ki55", 0.33), result("strain_piff", 0.35)])
+    assert len(reversed_) == 1
+    assert "1.5 → 2.5 %: the thesis's strain_piff rises faster" in reversed_[0].details[0]
+    kept = findings.rankings([result("strain_pi_ki55", 0.9), result("strain_piff", 0.35)])
+    assert kept == []

@@ -65,6 +65,7 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
     found = (
         findings.unsettled(loops)
         + findings.table_9(loops)
+        + findings.rankings(loops)
         + findings.ramps(ramps)
         + findings.bode(bode_result)
     )

@@ -155,6 +155,53 @@ def table_9(loops: list[LoopResult]) -> list[Finding]:
     return found
 
 
+def rankings(loops: list[LoopResult]) -> list[Finding]:
+    """Table 9's order of the controllers by rise time, step by step: where the thesis
+    measured one controller rising faster than another, does this run agree?"""
+    runs_at = {
+        r.run.loop: r
+        for r in loops
+        if r.error is None and r.run.plant == "140 MPa" and r.run.loop in thesis.STRAIN_EXPERIMENTS
+    }
+    details = []
+    names = sorted(runs_at)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            for row_a, row_b in zip(
+                thesis.STRAIN_EXPERIMENTS[a], thesis.STRAIN_EXPERIMENTS[b], strict=True
+            ):
+                if row_a.rise95 == row_b.rise95:
+                    continue
+                fast, slow = (a, b) if row_a.rise95 < row_b.rise95 else (b, a)
+                ours = {}
+                for loop in (fast, slow):
+                    for m in runs_at[loop].metrics:
+                        if page.thesis_row(loop, "140 MPa", m) in (row_a, row_b):
+                            ours[loop] = m.rise_time
+                if len(ours) < 2:
+                    continue
+                fast_ours, slow_ours = ours[fast], ours[slow]
+                if fast_ours is not None and (slow_ours is None or fast_ours < slow_ours):
+                    continue
+                thesis_rise = {a: row_a.rise95, b: row_b.rise95}
+                shown = {k: "never" if v is None else f"{v:.2f} s" for k, v in ours.items()}
+                details.append(
+                    f"{row_a.start:g} → {row_a.target:g} %: the thesis's {fast} rises faster "
+                    f"than {slow} ({thesis_rise[fast]:g} against {thesis_rise[slow]:g} s); "
+                    f"here {shown[fast]} against {shown[slow]}"
+                )
+    if not details:
+        return []
+    return [
+        Finding(
+            f"the order of the controllers' rise times in {thesis.TABLE_9}: "
+            f"{len(details)} step(s) where this run disagrees",
+            page.step_table_id("140 MPa", "strain"),
+            details,
+        )
+    ]
+
+
 def ramps(results: list[RampResult]) -> list[Finding]:
     found = []
     for r in results:
