@@ -63,3 +63,14 @@ def c_host(tmp_path_factory) -> Path:
     needed = subprocess.run(["ldd", str(out)], capture_output=True, text=True).stdout
     assert "python" not in needed.lower(), needed
     return out
+
+
+@pytest.fixture(scope="session")
+def quick_report(fmu_dir, ssp_dir, tmp_path_factory) -> Path:
+    """`sma-cosim report --quick` built once per session (test_report, test_report_browser)."""
+    from harness.cli import main
+
+    out = tmp_path_factory.mktemp("report")
+    args = ["report", "--quick", "--out", str(out), "--ssp", str(ssp_dir), "--fmus", str(fmu_dir)]
+    assert main(args) == 0
+    return out
