@@ -69,7 +69,11 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from .._runtime import Model, ParameterError, with_defaults
+from .._runtime import Model, ModelError, ParameterError, with_defaults
+from .thermal import THERMAL_DEFAULTS, ThermalWire
+
+#: Most sub-steps one communication step may be split into (a tiny max_substep would hang).
+MAX_SUBSTEPS = 100_000
 
 G = 9.80665  # m/s^2, standard gravity: dead weights are given in kg
 _LOGIT_99 = 2.0 * math.log(99.0)  # a sigmoid of slope a is at 1 % / 99 % over 2 ln 99 / a
@@ -101,11 +105,15 @@ DEFAULTS: dict[str, Any] = {
     "T_Af": 98.0,
     "C_M": 5.8,  # MPa/K, Clausius-Clapeyron slopes measured in the thesis
     "C_A": 7.4,
-    "T_amb": 25.0,  # degC
+    "T_amb": 25.0,  # degC, ambient temperature
+    "T_amb_ref": 25.0,  # degC, ambient of the characterisation the currents were measured in
     "x0": 0.0,  # initial austenite fraction
     "minor_slope": 0.002,  # 1/mA, slope of x inside the hysteresis loop (design choice)
     "tau_thermal": 1.0,  # s, time constant of the wire's heat balance (design choice)
     "max_substep": 0.001,  # s
+    # --- the physical heat balance (thermal = True; see fmus/sma_wire/thermal.py) ---------
+    "thermal": False,  # False: the thesis's current-driven model (spec 2.2); True: physical
+    **THERMAL_DEFAULTS,
 }
 
 #: The thesis's bias spring (spec 2.3): 7.5 N at 3 % strain of the 100 mm wire, no preload.
@@ -129,7 +137,7 @@ def _sigmoid(z: float) -> float:
 class SmaWire(Model):
     """Pure model of one wire (or n identical wires sharing a load, driven by one current)."""
 
-    state_fields = ("x", "heat")
+    state_fields = ("x", "heat", "temperature")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
         p = with_defaults(DEFAULTS, params, "wire")
@@ -140,32 +148,42 @@ class SmaWire(Model):
         _check_order(p, "R_A", "R_max", "resistance must drop on transformation")
         self._area_total = p["n_parallel"] * cross_section_mm2(p["diameter"])  # mm^2
         self._dead_force = p["mass"] * G + p["spring_preload"]  # N
-        # Heat-balance calibration: I_j(s)^2 = k_j (T_j0 + s / C_j - T_amb).
+        # Heat-balance calibration: I_j(s)^2 = k_j (T_j0 + s / C_j - T_amb), k_j from the
+        # currents measured at sigma_ref in the characterisation's ambient T_amb_ref.
         self._calibration = {}
         for point, slope in (("Mf", "C_M"), ("Ms", "C_M"), ("As", "C_A"), ("Af", "C_A")):
-            rise = p[f"T_{point}"] + p["sigma_ref"] / p[slope] - p["T_amb"]
+            rise = p[f"T_{point}"] + p["sigma_ref"] / p[slope] - p["T_amb_ref"]
             if rise <= 0.0:
                 raise ParameterError(
                     f"T_{point} = {p[f'T_{point}']} degC shifted to sigma_ref = "
-                    f"{p['sigma_ref']} MPa is not above T_amb = {p['T_amb']} degC: the "
-                    "heat-balance calibration of the transformation currents needs it to be"
+                    f"{p['sigma_ref']} MPa is not above T_amb_ref = {p['T_amb_ref']} degC: "
+                    "the heat-balance calibration of the transformation currents needs it to be"
+                )
+            if p[f"T_{point}"] + p["sigma_ref"] / p[slope] <= p["T_amb"]:
+                raise ParameterError(
+                    f"T_amb = {p['T_amb']} degC is not below T_{point} = {p[f'T_{point}']} "
+                    f"degC shifted to sigma_ref = {p['sigma_ref']} MPa: the wire would never "
+                    "transform back"
                 )
             self._calibration[point] = (p[f"I_{point}"] ** 2 / rise, p[f"T_{point}"], p[slope])
         self._rate_up = p["rate_heat"] / p["strain_max"]
         self._rate_down = p["rate_cool"] / p["strain_max"]
         self._R0 = p["R_max"] - p["R_slope"] * p["I_As"]  # martensite line at 0 mA
-        self._branches_cache: tuple[float, tuple[float, float, float, float]] | None = None
+        self._branches_cache: tuple[tuple, tuple[float, float, float, float]] | None = None
+        self._thermal = ThermalWire(p, cross_section_mm2(p["diameter"])) if p["thermal"] else None
+        self._ambient = p["T_amb"]  # degC, the present ambient (parameter + input offset)
         super().__init__(p, log)
 
     def reset(self) -> None:
         self.x = float(self.params["x0"])
         self.heat = 0.0  # mA^2: the squared current the wire's temperature corresponds to
+        self.temperature = float(self.params["T_amb"])  # degC (thermal model)
 
     # --- load ---------------------------------------------------------------------------
 
     def transformation_currents(self, stress: float) -> dict[str, float]:
         """Mf, Ms, As, Af currents (mA) at a tensile stress (MPa); sigma_ref gives the thesis's."""
-        t_amb = self.params["T_amb"]
+        t_amb = self._ambient
         s = max(stress, 0.0)
         return {
             point: math.sqrt(k * max(t0 + s / c - t_amb, 0.0))
@@ -175,7 +193,7 @@ class SmaWire(Model):
     def _branches(self, stress: float) -> tuple[float, float, float, float]:
         """(I_A, a_A, I_M, a_M): centre and slope of the heating and cooling sigmoids."""
         cached = self._branches_cache
-        if cached is not None and cached[0] == stress:
+        if cached is not None and cached[0] == (stress, self._ambient):
             return cached[1]
         c = self.transformation_currents(stress)
         heat_width = max(c["Af"] - c["As"], 1e-9)
@@ -186,7 +204,7 @@ class SmaWire(Model):
             0.5 * (c["Ms"] + c["Mf"]),
             _LOGIT_99 / cool_width,
         )
-        self._branches_cache = (stress, result)
+        self._branches_cache = ((stress, self._ambient), result)
         return result
 
     def _modulus(self, x: float) -> float:
@@ -233,16 +251,29 @@ class SmaWire(Model):
             return drive
         return drive + (heat - drive) * math.exp(-h / tau)
 
+    def _substeps(self, dt: float) -> tuple[int, float]:
+        """(n, h): equal sub-steps of at most max_substep when the load depends on the
+        motion; refused, not hung, when that would be more than MAX_SUBSTEPS."""
+        if self.params["spring_rate"] == 0.0:
+            return 1, dt
+        ratio = dt / self.params["max_substep"]
+        if ratio > MAX_SUBSTEPS:
+            raise ModelError(
+                f"max_substep = {self.params['max_substep']} s would split the {dt} s step "
+                f"into more than {MAX_SUBSTEPS} sub-steps: raise max_substep"
+            )
+        n = max(1, math.ceil(ratio - 1e-9))
+        return n, dt / n
+
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
         current = inputs["current"]
         force_ext = inputs.get("force_ext", 0.0)
+        self._ambient = self.params["T_amb"] + inputs.get("T_amb_offset", 0.0)
+        if self._thermal is not None:
+            return self._step_thermal(current, force_ext, inputs.get("h_offset", 0.0), dt)
         x = self.x
         if dt > 0.0:
-            if self.params["spring_rate"] == 0.0:
-                n, h = 1, dt
-            else:
-                n = max(1, math.ceil(dt / self.params["max_substep"] - 1e-9))
-                h = dt / n
+            n, h = self._substeps(dt)
             heat = self.heat
             slope = self.params["minor_slope"]
             for _ in range(n):
@@ -256,14 +287,41 @@ class SmaWire(Model):
             self.x, self.heat = x, heat
         return self.outputs(current, force_ext)
 
+    def _step_thermal(
+        self, current: float, force_ext: float, h_offset: float, dt: float
+    ) -> dict[str, float]:
+        """The physical heat balance (thermal.py), sub-stepped like the current model."""
+        thermal = self._thermal
+        if dt > 0.0:
+            n, h = self._substeps(dt)
+            amps2 = (current * 1e-3) ** 2
+            conductance = thermal.conductance(h_offset)
+
+            def stress_of(x: float) -> float:
+                return self._stress(self._strain(x, force_ext), force_ext)
+
+            x, temperature = self.x, self.temperature
+            for _ in range(n):
+                heating = amps2 * thermal.resistance(x, temperature)
+                x, temperature = thermal.advance(
+                    x, temperature, heating, self._ambient, conductance, stress_of, h
+                )
+            self.x, self.temperature = x, temperature
+        return self.outputs(current, force_ext)
+
     def outputs(self, current: float, force_ext: float = 0.0) -> dict[str, float]:
         p = self.params
         x = self.x
         strain = self._strain(x, force_ext)
-        # the martensite line rises with temperature, i.e. with the lagged current
-        heating = abs(current) if p["tau_thermal"] <= 0.0 else math.sqrt(self.heat)
-        r_m = self._R0 + p["R_slope"] * heating
-        resistance = p["R_A"] + (r_m - p["R_A"]) * (1.0 - x)
+        if self._thermal is not None:
+            resistance = self._thermal.resistance(x, self.temperature)
+            temperature = self.temperature
+        else:
+            # the martensite line rises with temperature, i.e. with the lagged current
+            heating = abs(current) if p["tau_thermal"] <= 0.0 else math.sqrt(self.heat)
+            r_m = self._R0 + p["R_slope"] * heating
+            resistance = p["R_A"] + (r_m - p["R_A"]) * (1.0 - x)
+            temperature = self._equivalent_temperature(heating, resistance)
         amps = current * 1e-3
         return {
             "strain": strain,
@@ -273,7 +331,15 @@ class SmaWire(Model):
             "power": amps * amps * resistance,
             "austenite_fraction": x,
             "stress": self._stress(strain, force_ext),
+            "temperature": temperature,
         }
+
+    def _equivalent_temperature(self, current: float, resistance: float) -> float:
+        """The current-driven model has no temperature: report the steady-state one its
+        (lagged) current would give in the physical heat balance's still air."""
+        p = self.params
+        conductance = p["h_conv"] * math.pi * p["diameter"] * 1e-3
+        return self._ambient + (current * 1e-3) ** 2 * resistance / conductance
 
 
 def _check_order(p: Mapping[str, Any], low: str, high: str, why: str) -> None:

@@ -6,6 +6,25 @@ from .._runtime import NON_NEGATIVE, POSITIVE, ModelSlave, Variable, parameter
 from .mechanism import DEFAULTS as MECHANISM_DEFAULTS
 from .mechanism import PulleyMechanism
 from .model import DEFAULTS, SmaWire
+from .thermal import TEMPERATURE_TOLERANCE, THERMAL_RANGES
+
+
+def _t(name: str, unit: str, description: str) -> Variable:
+    """A thermal-model parameter with its physical range (thermal.py's table)."""
+    low, high = THERMAL_RANGES[name]
+    return parameter(DEFAULTS, name, unit, description, min=low, max=high)
+
+
+def _datasheet(name: str, description: str) -> Variable:
+    value = DEFAULTS[name]
+    return parameter(
+        DEFAULTS,
+        name,
+        "degC",
+        description,
+        min=value - TEMPERATURE_TOLERANCE,
+        max=value + TEMPERATURE_TOLERANCE,
+    )
 
 
 def _p(name: str, unit: str, description: str, **range_) -> Variable:
@@ -56,13 +75,19 @@ VARIABLES = (
     ),
     _p("E_M", "GPa", "Young's modulus of martensite", **POSITIVE),
     _p("E_A", "GPa", "Young's modulus of austenite", **POSITIVE),
-    _p("T_Mf", "degC", "Stress-free martensite finish temperature (datasheet)", min=-273.15),
-    _p("T_Ms", "degC", "Stress-free martensite start temperature (datasheet)", min=-273.15),
-    _p("T_As", "degC", "Stress-free austenite start temperature (datasheet)", min=-273.15),
-    _p("T_Af", "degC", "Stress-free austenite finish temperature (datasheet)", min=-273.15),
+    _datasheet("T_Mf", "Stress-free martensite finish temperature (datasheet +- 10 K)"),
+    _datasheet("T_Ms", "Stress-free martensite start temperature (datasheet +- 10 K)"),
+    _datasheet("T_As", "Stress-free austenite start temperature (datasheet +- 10 K)"),
+    _datasheet("T_Af", "Stress-free austenite finish temperature (datasheet +- 10 K)"),
     _p("C_M", "MPa/K", "Clausius-Clapeyron slope of the martensite temperatures", **POSITIVE),
     _p("C_A", "MPa/K", "Clausius-Clapeyron slope of the austenite temperatures", **POSITIVE),
-    _p("T_amb", "degC", "Ambient temperature of the heat balance", min=-273.15),
+    _p(
+        "T_amb",
+        "degC",
+        "Ambient temperature (warmer: less current for the same strain)",
+        min=-60.0,
+        max=60.0,
+    ),
     _p("x0", "1", "Initial austenite fraction", min=0.0, max=1.0),
     _p("minor_slope", "1/mA", "Slope of x vs current inside the hysteresis loop", **NON_NEGATIVE),
     _p(
@@ -75,9 +100,8 @@ VARIABLES = (
         "max_substep",
         "s",
         "Longest internal step when the load depends on the motion",
-        min=0.0,
+        min=1e-6,
         max=1.0,
-        min_open=True,
     ),
     Variable("strain", "output", "%", "Contraction from the initial position, per wire length"),
     Variable("displacement", "output", "mm", "Contraction of the wire end"),
@@ -86,6 +110,49 @@ VARIABLES = (
     Variable("power", "output", "W/m", "Joule heating power per metre of wire, P = I^2 R"),
     Variable("austenite_fraction", "output", "1", "Austenite fraction x (0 cold, 1 hot)"),
     Variable("stress", "output", "MPa", "Tensile stress in each wire (0 when slack)"),
+    # added with the physical heat balance (issue 17), after the older variables so
+    # their value references stay as they were
+    Variable(
+        "T_amb_offset",
+        "input",
+        "K",
+        "Ambient-temperature disturbance added to the T_amb parameter",
+        0.0,
+    ),
+    Variable(
+        "h_offset",
+        "input",
+        "W/(m2.K)",
+        "Cooling disturbance added to h_conv (forced air, liquid; thermal model only)",
+        0.0,
+    ),
+    _p(
+        "T_amb_ref",
+        "degC",
+        "Ambient in which I_Mf..I_Af were measured (current-driven model)",
+        min=-60.0,
+        max=60.0,
+    ),
+    _p(
+        "thermal",
+        "1",
+        "true: physical heat balance in degC (calibrated wire); false: the thesis's "
+        "current-driven model (spec 2.2)",
+    ),
+    _t("density", "g/cm3", "Density (thermal model)"),
+    _t("specific_heat", "J/(kg.K)", "Specific heat (thermal model)"),
+    _t("latent_heat", "J/g", "Latent heat of the transformation (thermal model)"),
+    _t("h_conv", "W/(m2.K)", "Convection (+ radiation) coefficient to the ambient"),
+    _t("width_A", "K", "1-99 % temperature span of the heating branch (whole wire)"),
+    _t("width_M", "K", "1-99 % temperature span of the cooling branch (whole wire)"),
+    _t("R_alpha", "Ohm/(m.K)", "Rise of the martensite resistance per kelvin"),
+    _t("minor_slope_T", "1/K", "Slope of x vs temperature inside the hysteresis loop"),
+    Variable(
+        "temperature",
+        "output",
+        "degC",
+        "Wire temperature (current-driven model: the steady state of its lagged current)",
+    ),
 )
 
 
