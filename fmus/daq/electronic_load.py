@@ -11,6 +11,13 @@ instantly (P = I^2 R, loop gain Kp dP/dI = 2.4 at 6 W/m), and with a faster actu
 the power PI limit-cycles (measured: 8 Hz, damping 0.7 -> 220 mA rms; 3 Hz -> 65-120 mA),
 while with a slower one (1 Hz) the strain PI does (about 100 mA rms). Only around 2 Hz,
 critically damped, do the strain and power PI loops and power feed-forward all settle.
+Two more bench dynamics are parameters with stated ranges, off by default (the thesis
+gives no numbers for them): `slew_rate`, the fastest the regulated setpoint may move
+(electronic loads' CC slew setting: 1e2-1e7 mA/s; the default 1e7 is a bare load), and
+`dead_time`, a transport delay of the command (DAQ output update, driver, load latency:
+0-0.2 s). Ranges of the lag: natural frequency 0.05-1000 Hz (from a sluggish supply in
+constant-current foldback to a bare load's kHz), damping 0.3-3. `sma-cosim calibrate`
+fits them like the plant's parameters.
 Then limits: the load only sinks current (>= 0), and the supply (32 V, 2 A) cannot push
 more than `V_supply / (R_wire + R_shunt)` through the wire and the 1 Ohm shunt, so the
 wire's present resistance is an input. An open-circuit fault input forces the current to 0
@@ -31,6 +38,8 @@ DEFAULTS: dict[str, Any] = {
     "gain_error": 0.0,  # relative, +-1 % class
     "natural_frequency": 2.0,  # Hz
     "damping": 1.0,
+    "slew_rate": 1e7,  # mA/s, fastest change of the regulated setpoint
+    "dead_time": 0.0,  # s, transport delay of the command
     "supply_voltage": 32.0,  # V
     "supply_current_limit": 2000.0,  # mA
     "shunt_resistance": 1.0,  # Ohm
@@ -39,7 +48,7 @@ DEFAULTS: dict[str, Any] = {
 
 
 class ElectronicLoad(Model):
-    state_fields = ("current", "rate", "open")
+    state_fields = ("current", "rate", "open", "ramp", "elapsed", "queue")
 
     def __init__(self, params: Mapping[str, Any] | None = None, log=None) -> None:
         p = with_defaults(DEFAULTS, params, "electronic-load")
@@ -52,6 +61,30 @@ class ElectronicLoad(Model):
         self.current = 0.0  # mA
         self.rate = 0.0  # mA/s
         self.open = False
+        self.ramp = 0.0  # mA, the slew-limited setpoint
+        self.elapsed = 0.0  # s, the load's own clock
+        self.queue = []  # [(time, target)] commands not yet through the dead time
+
+    def snapshot(self) -> tuple:
+        values = [getattr(self, name) for name in self.state_fields]
+        values[self.state_fields.index("queue")] = list(self.queue)
+        return tuple(values)
+
+    def restore(self, snapshot: tuple) -> None:
+        for name, value in zip(self.state_fields, snapshot, strict=True):
+            setattr(self, name, list(value) if name == "queue" else value)
+
+    def _delayed(self, target: float, dt: float) -> float:
+        """The target of `dead_time` ago (the first one until then: the load starts at rest)."""
+        delay = self.params["dead_time"]
+        if delay <= 0.0:
+            return target
+        self.queue.append((self.elapsed, target))
+        self.elapsed += dt
+        due = self.elapsed - delay + 1e-12
+        while len(self.queue) > 1 and self.queue[1][0] <= due:
+            self.queue.pop(0)
+        return self.queue[0][1] if self.queue[0][0] <= due else 0.0
 
     def control_voltage(self, command_mA: float) -> float:
         """The DAC's output (V) for a current command: driver gain, then quantisation."""
@@ -84,9 +117,12 @@ class ElectronicLoad(Model):
                 else "open-circuit fault cleared: current resumes from 0 mA"
             )
             self.open = is_open
-            self.current, self.rate = 0.0, 0.0
+            self.current, self.rate, self.ramp = 0.0, 0.0, 0.0
         if dt > 0.0 and not is_open:
-            self.current, self.rate = self._lag.advance(self.current, self.rate, target, dt)
+            delayed = self._delayed(target, dt)
+            step = self.params["slew_rate"] * dt
+            self.ramp = min(max(delayed, self.ramp - step), self.ramp + step)
+            self.current, self.rate = self._lag.advance(self.current, self.rate, self.ramp, dt)
         flowing = 0.0 if is_open else min(max(self.current, 0.0), limit)
         return {"current": flowing, "control_voltage": volts, "current_limit": limit}
 

@@ -42,9 +42,13 @@ LOAD_VARIABLES = (
         "gain_error", "1", "Relative gain error of the load's current regulation", min=-0.5, max=0.5
     ),
     _load(
-        "natural_frequency", "Hz", "Natural frequency of the load and supply dynamics", **POSITIVE
+        "natural_frequency",
+        "Hz",
+        "Natural frequency of the load and supply dynamics",
+        min=0.05,
+        max=1000.0,
     ),
-    _load("damping", "1", "Damping ratio of the load and supply dynamics", **POSITIVE),
+    _load("damping", "1", "Damping ratio of the load and supply dynamics", min=0.3, max=3.0),
     _load("supply_voltage", "V", "Power supply voltage", **POSITIVE),
     _load("supply_current_limit", "mA", "Power supply current limit", **POSITIVE),
     _load("shunt_resistance", "Ohm", "Current-sense shunt in series with the wire", **NON_NEGATIVE),
@@ -52,6 +56,16 @@ LOAD_VARIABLES = (
     Variable("current", "output", "mA", "Current flowing through the wire"),
     Variable("control_voltage", "output", "V", "Quantised analogue control voltage (DAC)"),
     Variable("current_limit", "output", "mA", "Most current the supply can push now"),
+    # added with the bench calibration (issue 17), after the older variables so their
+    # value references stay as they were
+    _load(
+        "slew_rate",
+        "mA/s",
+        "Fastest change of the regulated setpoint (the load's CC slew)",
+        min=100.0,
+        max=1e7,
+    ),
+    _load("dead_time", "s", "Transport delay of the current command", min=0.0, max=0.2),
 )
 
 DAQ_VARIABLES = (
