@@ -7,6 +7,8 @@ At every sample (Ts = 0.01 s on the controller's own clock):
     u(k) = sat(Kp e(k) + I(k) + Kff F(r(k)))
     I(k+1) = I(k) + Ki Ts e(k)  (forward Euler, Simulink's default discrete integrator)
 
+(the error is first multiplied by `error_scale`, 1 by default: a test of the hypothesis
+that the gains act per a unit other than the one they were designed for, docs/calibration.md)
 or, with `integrator_method` 1 (backward Euler), `I(k) = I(k-1) + Ki Ts e(k)` before the
 output, and 2 (trapezoidal) `I(k) = I(k-1) + Ki Ts (e(k) + e(k-1)) / 2`. Anti-windup (off
 by default, as in the thesis) is *clamping*: while the output is saturated and the error
@@ -34,6 +36,7 @@ DEFAULTS: dict[str, Any] = {
     "anti_windup": False,
     "integrator_method": 0,  # 0 forward Euler, 1 backward Euler, 2 trapezoidal
     "integrator_start": 0.0,  # mA
+    "error_scale": 1.0,  # multiplies the error before Kp and Ki (1: the gains as designed)
 }
 
 
@@ -75,6 +78,7 @@ class PIController(Model):
         """One sample of the control law; returns the (saturated) current command."""
         p = self.params
         error = measurement - command if p["positive_feedback"] else command - measurement
+        error *= p["error_scale"]
         gain = p["Ki"] * p["sample_time"]
         method = p["integrator_method"]
         # integrator increment applied before the output (backward Euler, trapezoidal) or

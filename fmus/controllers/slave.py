@@ -51,6 +51,20 @@ PI_OUTPUTS = (
     Variable("integrator", "output", "mA", "Integrator state"),
 )
 
+
+def _error_scale(defaults) -> Variable:
+    """Added in issue 17, after the older variables so their value references stay."""
+    return _pi(
+        "error_scale",
+        "1",
+        "Multiplies the error before Kp and Ki (1: the gains as designed)",
+        defaults,
+        min=0.0,
+        max=10.0,
+        min_open=True,
+    )
+
+
 FF = pi.FEEDFORWARD_DEFAULTS
 FEEDFORWARD_VARIABLES = (
     *_pi_variables(FF),
@@ -70,6 +84,7 @@ FEEDFORWARD_VARIABLES = (
     _pi("inverse_min", "", f"Lowest command the inverse model accepts, {LOOP_UNIT}", FF),
     _pi("inverse_max", "", f"Highest command the inverse model accepts, {LOOP_UNIT}", FF),
     *PI_OUTPUTS,
+    _error_scale(FF),
 )
 
 
@@ -130,7 +145,7 @@ class PISlave(ModelSlave):
         "positive feedback for resistance control."
     )
     model_class = PIController
-    variables = (*_pi_variables(pi.DEFAULTS), *PI_OUTPUTS)
+    variables = (*_pi_variables(pi.DEFAULTS), *PI_OUTPUTS, _error_scale(pi.DEFAULTS))
     default_experiment = _EXPERIMENT
 
 
