@@ -190,7 +190,7 @@ def calibrate(
             stop=stop,
             log=log,
         )
-        initial = evaluator.batch([{p.name: p.initial for p in specs}])[0]
+        initial = evaluator.batch([{p.name: p.from_unit(p.to_unit(p.initial)) for p in specs}])[0]
         values, best, _ = fit(specs, evaluator, method, max_evaluations)
     finally:
         if cluster is not None:

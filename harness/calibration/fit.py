@@ -7,7 +7,7 @@ each evaluation costs a closed-loop run (seconds), so a gradient method whose fi
 difference Jacobian is n + 1 runs done *at once* in parallel needs far fewer runs than a
 global search; bounds are hard (never evaluated outside). `method="de"` (scipy's
 differential evolution, a population evaluated one generation at a time in parallel) is
-there for multimodal problems, at 10-50x the runs. The finite-difference step (2 % of the
+there for multimodal problems, at 10-50x the runs. The finite-difference step (5 % of the
 scaled range) is large on purpose: the step metrics are piecewise (a rise time moves in
 10 ms samples), and a tiny step would measure that staircase, not the slope.
 
@@ -32,7 +32,7 @@ import pandas as pd
 
 from .targets import MetricTarget, SeriesTarget, TargetError
 
-DIFF_STEP = 0.02  # of the scaled range
+DIFF_STEP = 0.05  # of the scaled range
 
 
 @dataclass(frozen=True)
@@ -53,10 +53,14 @@ class FitParameter:
         return (value - self.low) / (self.high - self.low)
 
     def from_unit(self, u: float) -> float:
+        """The value at scaled coordinate u, to 12 significant digits (so that the same
+        point always gets the same cache entry, whatever the round-off of u)."""
         u = min(max(float(u), 0.0), 1.0)
         if self.log:
-            return self.low * (self.high / self.low) ** u
-        return self.low + u * (self.high - self.low)
+            value = self.low * (self.high / self.low) ** u
+        else:
+            value = self.low + u * (self.high - self.low)
+        return min(max(float(f"{value:.12g}"), self.low), self.high)
 
 
 @dataclass

@@ -26,6 +26,8 @@ def target_rows(evaluator, initial, best) -> list[dict]:
             ok30 = fitted is not None and abs(fitted / t.value - 1.0) <= 0.3
             ok2 = fitted is not None and 0.5 <= fitted / t.value <= 2.0
             verdict = "within 30 %" if ok30 else ("within x2" if ok2 else "off")
+        elif t.metric == "ss_err":
+            verdict = "within 2 %" if fitted is not None and abs(fitted - t.value) <= 2 else "off"
         else:
             verdict = (
                 "within 10 pts" if fitted is not None and abs(fitted - t.value) <= 10 else "off"
