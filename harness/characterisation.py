@@ -46,9 +46,14 @@ class SimulationError(RuntimeError):
 def triangle(peak_mA: float = PEAK_MA, rate: float = RAMP_RATE_MA_PER_S) -> np.ndarray:
     """The input signal of the ramp as an fmpy input table (linearly interpolated)."""
     t_peak = peak_mA / rate
+    inputs = ("current", "force_ext", "T_amb_offset", "h_offset")  # every wire input
     return np.array(
-        [(0.0, 0.0, 0.0), (t_peak, peak_mA, 0.0), (2.0 * t_peak, 0.0, 0.0)],
-        dtype=[("time", np.float64), ("current", np.float64), ("force_ext", np.float64)],
+        [
+            (0.0, 0.0, 0.0, 0.0, 0.0),
+            (t_peak, peak_mA, 0.0, 0.0, 0.0),
+            (2 * t_peak, 0.0, 0.0, 0.0, 0.0),
+        ],
+        dtype=[("time", np.float64), *((name, np.float64) for name in inputs)],
     )
 
 
