@@ -56,6 +56,8 @@ class FitParameter:
         """The value at scaled coordinate u, to 12 significant digits (so that the same
         point always gets the same cache entry, whatever the round-off of u)."""
         u = min(max(float(u), 0.0), 1.0)
+        if u < 1e-8 or u > 1.0 - 1e-8:  # scipy starts strictly inside the bounds
+            u = round(u)
         if self.log:
             value = self.low * (self.high / self.low) ** u
         else:
