@@ -55,6 +55,13 @@ resistance loop of the catalogue settles at 90, 140 and 210 MPa and against the 
 (0.001 leaves some steps cycling). Setting both parameters to 0 gives the bare structure of
 spec 2.2.
 
+Two models (issue 17): `thermal = False` (the default) is everything above, the thesis's
+current-driven structure; `thermal = True` replaces the current-driven branches, rate limits
+and tau_thermal by a physical heat balance in degC (thermal.py: heat capacity, latent heat,
+convection to T_amb, Joule heating), with the same hysteresis structure on temperature.
+Both respond to the ambient: here the transformation currents were measured in T_amb_ref
+and shift with T_amb (parameter) + T_amb_offset (input).
+
 Time stepping: inputs are held over a step. The heat state is advanced exactly; the branch
 bounds are taken at mid-step (first order in the step: 0.015 % strain at most at 10 ms on
 full-range current steps; exact with tau_thermal = 0). With
