@@ -110,8 +110,15 @@ class Evaluator:
         self.history: list[Evaluation] = []
         self._memo: dict[tuple, Evaluation] = {}
 
-    def _signal(self, loop: str) -> str:
-        return "strain" if "strain" in loop else ("resistance" if "resistance" in loop else "power")
+    @staticmethod
+    def _signal(row: dict) -> str:
+        """The label of the loop's main command in its summary row (`strain` of
+        `strain1_rise`; an indirect loop's inner loop is `<label>_inner`)."""
+        labels = [k[: -len("1_t")] for k in row if k.endswith("1_t")]
+        outer = [label for label in labels if not label.endswith("_inner")]
+        if not outer:
+            raise TargetError("the loop has no command steps to judge (an open loop?)")
+        return outer[0]
 
     def batch(self, batch: list[dict[str, float]]) -> list[Evaluation]:
         from ..sweeps import Point, run_sweep
@@ -161,7 +168,8 @@ class Evaluator:
         return [self._memo[k] for k in keys]
 
     def simulated(self, target: MetricTarget, entry: Evaluation) -> float | None:
-        value = entry.rows[target.loop].get(target.column(self._signal(target.loop)))
+        row = entry.rows[target.loop]
+        value = row.get(target.column(self._signal(row)))
         if value is None or (isinstance(value, float) and math.isnan(value)):
             return None
         return float(value)
