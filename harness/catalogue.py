@@ -115,11 +115,32 @@ def _feedforward(feedback: str) -> dict:
     return ssv.read(PARAMETERS / f"feedforward_{feedback}_140MPa.ssv")
 
 
+def driven_inputs_only(system: System) -> System:
+    """`system` without the input connectors that no connection drives.
+
+    Such an input keeps its start value (or the value its parameter binding gives it) in
+    every master, so the SSD need not expose it; and exposed, it breaks third-party
+    masters: fmpy's `simulate_ssp` wires an undriven input connector to whatever the
+    previous input was connected to (fmpy issue #690: `load.open_circuit` got
+    `wire.resistance`), and the toolbox container expects every input to be linked.
+    """
+    driven = {(c.end_element, c.end_connector) for c in system.connections}
+    for comp in system.components:
+        comp.connectors = [
+            c for c in comp.connectors if c.kind != "input" or (comp.name, c.name) in driven
+        ]
+    return system
+
+
 @dataclass(frozen=True)
 class Loop:
     name: str
     summary: str
-    build: "callable"
+    factory: "callable"
+
+    def build(self) -> System:
+        """The loop's system as its SSD describes it: every input connector is driven."""
+        return driven_inputs_only(self.factory())
 
 
 def _thesis_loop(name: str, feedback: str, controller: Component, summary: str) -> System:

@@ -2,9 +2,11 @@
 with schema validation and errors that name the file, line, element and reason.
 
 Conventions of this project's SSDs (all standard SSP 1.0; tools may ignore annotations):
-- every component lists the connectors of the FMU variables it exposes (inputs, outputs,
-  and the parameters its binding sets) and has one component-level parameter binding with
-  inline values, the form libcosim applies;
+- every component lists the connectors of the FMU variables it exposes (the inputs a
+  connection drives, outputs, and the parameters its binding sets) and has one
+  component-level parameter binding with inline values, the form libcosim applies; every
+  component's inline parameter set bears the system's name, so a master that applies one
+  named set across all components (ecos: `init(parameter_set=<system name>)`) gets them all;
 - `ssd:DefaultExperiment` gives start and stop time and carries two annotations: the Open
   Simulation Platform's (`osp:FixedStepAlgorithm baseStepSize`, read by libcosim) and ours
   (`sma:Master` with the algorithm, step and component order of harness.master);
@@ -161,7 +163,7 @@ def to_xml(system: System) -> bytes:
             if comp.parameters:
                 binding = etree.SubElement(bindings, _q("ssd", "ParameterBinding"))
                 values = etree.SubElement(binding, _q("ssd", "ParameterValues"))
-                _parameter_set(values, f"{system.name}.{comp.name}", comp.parameters)
+                _parameter_set(values, system.name, comp.parameters)
             for source in comp.parameter_sources:
                 etree.SubElement(bindings, _q("ssd", "ParameterBinding"), source=source)
     connections = etree.SubElement(sys_el, _q("ssd", "Connections"))
