@@ -422,6 +422,7 @@ def make_parser() -> argparse.ArgumentParser:
     __import__("harness.cli_sweep", fromlist=["add_parser"]).add_parser(sub)  # sweeps, refs
     __import__("harness.cli_actuator", fromlist=["add_parser"]).add_parser(sub)  # issue 9
     __import__("harness.cli_narma", fromlist=["add_parser"]).add_parser(sub)  # issue 6
+    __import__("harness.interop.cli", fromlist=["add_parser"]).add_parser(sub)  # issue 15
     return parser
 
 

@@ -1,0 +1,254 @@
+"""`sma-cosim crosscheck`: every catalogue loop in every third-party master, against ours.
+
+Each tool runs in its own process (its FMU instances and Python modules stay there, and a
+crash costs one column, not the check), two at a time. Tools that read parameter bindings
+get the catalogue's .ssp; the others get the `sma-cosim export` copy. Each run is compared
+with harness.master's Jacobi run of the loop, the algorithm all of these tools step with;
+when a tool reports the inputs it propagated during initialisation (libcosim, ecos), our
+run starts from them, as libcosim_run does. The deviation of a loop is the largest, over
+the SSD's Real outputs, of max |tool - ours| / span of ours, at the communication points
+both recorded; a tool that cannot run a loop gets the reason instead.
+"""
+
+import csv
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+from ..catalogue import LOOPS, pack
+from ..catalogue import SSP_SOURCES as SSD_DIR
+from . import export as export_mod
+from .tools import TOOLS, USES_EXPORT, outputs_of, system_of, unavailable
+
+#: a loop matches when no output deviates more than this fraction of its span
+TOLERANCE = 0.005
+
+
+@dataclass
+class Cell:
+    loop: str
+    tool: str
+    deviation: float | None = None  # fraction of the span
+    signal: str = ""  # where it is largest
+    reason: str = ""  # why there is no deviation
+    window: float | None = None  # deviation allowing a one-step shift in time
+
+    def text(self) -> str:
+        if self.deviation is None:
+            return "not run"
+        text = f"{100 * self.deviation:.2g} %"
+        if self.deviation > TOLERANCE and self.window is not None:
+            text += f" ({100 * self.window:.2g} % ±1 step)"
+        return text
+
+
+def deviation(theirs: pd.DataFrame, ours: pd.DataFrame, step: float, columns) -> tuple:
+    """(largest |theirs - ours| / span of ours over `columns`, its column, the largest
+    distance of theirs outside ours' range over the neighbouring communication points, the
+    reference checks' one-step time tolerance) at the points both tables have."""
+    k_ours = np.rint(ours["time"].to_numpy() / step).astype(np.int64)
+    k_theirs = np.rint(theirs["time"].to_numpy() / step).astype(np.int64)
+    common, i_ours, i_theirs = np.intersect1d(k_ours, k_theirs, return_indices=True)
+    if len(common) < 2:
+        raise ValueError("the runs share fewer than two communication points")
+    worst, where, worst_window = 0.0, "", 0.0
+    for column in columns:
+        if column not in theirs.columns:
+            return math.inf, f"{column} (not recorded)", math.inf
+        full = ours[column].to_numpy()
+        b = full[i_ours]
+        a = theirs[column].to_numpy(dtype=float)[i_theirs]
+        span = float(np.ptp(full)) or max(abs(float(b[0])), 1.0)
+        d = float(np.max(np.abs(a - b))) / span
+        lo = minimum_filter1d(full, 3, mode="nearest")[i_ours]
+        hi = maximum_filter1d(full, 3, mode="nearest")[i_ours]
+        w = float(np.max(np.maximum(np.maximum(lo - a, a - hi), 0.0))) / span
+        if not (math.isfinite(d) and math.isfinite(w)):
+            return math.inf, f"{column} (not finite)", math.inf
+        if d > worst or not where:
+            worst, where = d, column
+        worst_window = max(worst_window, w)
+    return worst, where, worst_window
+
+
+def initial_sets(theirs: pd.DataFrame, system) -> list[str]:
+    """`component.input=value` for each connected input as the tool initialised it: the
+    input's own value at the start if the tool reports it, else its source output's then
+    (through the connection's linear transformation); none if it records no start."""
+    if not len(theirs) or abs(float(theirs["time"].iloc[0]) - system.start_time) > 1e-9:
+        return []
+    sets = []
+    for c in system.connections:
+        end, start = f"{c.end_element}.{c.end_connector}", f"{c.start_element}.{c.start_connector}"
+        if end in theirs.columns:
+            value = float(theirs[end].iloc[0])
+        elif start in theirs.columns:
+            value = c.factor * float(theirs[start].iloc[0]) + c.offset
+        else:
+            continue
+        sets.append(f"{end}={value!r}")
+    return sets
+
+
+def _run_tool(tool: str, ssps: list[Path], out: Path, stop: float | None) -> str:
+    """The tool's process; '' or why it failed as a whole."""
+    command = [sys.executable, "-m", "harness.interop.tools", tool, str(out)]
+    command += ["-" if stop is None else repr(stop), *map(str, ssps)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        tail = " ".join(done.stderr.strip().splitlines()[-1:]) or f"exit {done.returncode}"
+        return f"{tool}'s process died (exit status {done.returncode}): {tail}"
+    return ""
+
+
+def crosscheck(
+    loops: list[str],
+    tools: list[str],
+    fmu_dir: Path,
+    stop: float | None = None,
+    progress=print,
+) -> list[Cell]:
+    """Every tool x loop as cells (loop-major order)."""
+    from ..master import run as run_ours
+
+    cells: dict[tuple[str, str], Cell] = {}
+    with tempfile.TemporaryDirectory(prefix="sma_cosim_crosscheck_") as tmp:
+        tmp = Path(tmp)
+        catalogue = [pack(SSD_DIR / f"{n}.ssd", fmu_dir, tmp / "ssp") for n in loops]
+        exported = []
+        if USES_EXPORT & set(tools):
+            exported = [export_mod.export(n, tmp / "export", fmu_dir).ssp for n in loops]
+        runnable = []
+        for tool in tools:
+            reason = unavailable(tool)
+            if reason:
+                for loop in loops:
+                    cells[loop, tool] = Cell(loop, tool, reason=reason)
+            else:
+                runnable.append(tool)
+
+        def one(tool: str) -> tuple[str, str, float]:
+            started = time.perf_counter()
+            ssps = exported if tool in USES_EXPORT else catalogue
+            failed = _run_tool(tool, ssps, tmp / "runs" / tool, stop)
+            return tool, failed, time.perf_counter() - started
+
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            for tool, failed, seconds in pool.map(one, runnable):
+                progress(f"crosscheck: {tool} ran {len(loops)} loop(s) in {seconds:.0f} s")
+                for loop in loops:
+                    folder = tmp / "runs" / tool
+                    if (folder / f"{loop}.err").is_file():
+                        reason = (folder / f"{loop}.err").read_text()
+                    elif not (folder / f"{loop}.pkl").is_file():
+                        reason = failed or f"{tool} wrote no result"
+                    else:
+                        reason = ""
+                    cells[loop, tool] = Cell(loop, tool, reason=reason)
+        ours_cache: dict[tuple, pd.DataFrame] = {}
+        for loop, ssp in zip(loops, catalogue, strict=True):
+            system = system_of(ssp)
+            columns = [f"{c}.{v}" for c, v in outputs_of(system)]
+            for tool in tools:
+                cell = cells[loop, tool]
+                if cell.reason:
+                    continue
+                theirs = pd.read_pickle(tmp / "runs" / tool / f"{loop}.pkl")
+                sets = tuple(initial_sets(theirs, system))
+                if (loop, sets) not in ours_cache:
+                    ours_cache[loop, sets] = run_ours(
+                        ssp, algorithm="jacobi", stop=stop, sets=list(sets)
+                    )
+                try:
+                    cell.deviation, cell.signal, cell.window = deviation(
+                        theirs, ours_cache[loop, sets], system.step_size, columns
+                    )
+                except ValueError as exc:
+                    cell.reason = str(exc)
+    return [cells[loop, tool] for loop in loops for tool in tools]
+
+
+# --- the matrix ------------------------------------------------------------------------
+
+
+def _reasons(cells: list[Cell]) -> dict[str, int]:
+    numbers: dict[str, int] = {}
+    for cell in cells:
+        if cell.reason and cell.reason not in numbers:
+            numbers[cell.reason] = len(numbers) + 1
+    return numbers
+
+
+def markdown(cells: list[Cell], stop: float | None = None) -> str:
+    """The matrix loop x tool: largest deviation in % of the signal's span, or a note."""
+    loops = list(dict.fromkeys(c.loop for c in cells))
+    tools = list(dict.fromkeys(c.tool for c in cells))
+    by = {(c.loop, c.tool): c for c in cells}
+    numbers = _reasons(cells)
+    run_length = "each loop's stop time" if stop is None else f"{stop:g} s"
+    lines = [
+        f"Largest deviation from `sma-cosim run <loop> --algorithm jacobi` over the SSD's "
+        f"outputs, in % of each signal's span ({run_length}; a match is <= "
+        f"{100 * TOLERANCE:g} %; in brackets, when it is not, the deviation allowing each "
+        "signal a shift of one communication step):",
+        "",
+        "| loop | " + " | ".join(tools) + " |",
+        "|---|" + "---:|" * len(tools),
+    ]
+    for loop in loops:
+        row = []
+        for tool in tools:
+            cell = by[loop, tool]
+            row.append(cell.text() if not cell.reason else f"not run [{numbers[cell.reason]}]")
+        lines.append(f"| {loop} | " + " | ".join(row) + " |")
+    matched = {
+        t: sum(by[lp, t].deviation is not None and by[lp, t].deviation <= TOLERANCE for lp in loops)
+        for t in tools
+    }
+    lines.append(
+        "| **loops within tolerance** | "
+        + " | ".join(f"{matched[t]} of {len(loops)}" for t in tools)
+        + " |"
+    )
+    if numbers:
+        lines.append("")
+        lines += [f"[{n}] {reason}" for reason, n in numbers.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(cells: list[Cell], path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["loop", "tool", "deviation_pct", "worst_signal", "window_pct", "reason"])
+        for c in cells:
+            pct = "" if c.deviation is None else f"{100 * c.deviation:.6g}"
+            window = "" if c.window is None else f"{100 * c.window:.6g}"
+            writer.writerow([c.loop, c.tool, pct, c.signal, window, c.reason])
+
+
+def main_cli(loops: list[str], tools: list[str], fmu_dir: Path, stop, out: str | None) -> int:
+    unknown = [n for n in loops if n not in LOOPS]
+    if unknown:
+        raise ValueError(f"{', '.join(unknown)}: no such catalogue loop (see `sma-cosim list`)")
+    bad = [t for t in tools if t not in TOOLS]
+    if bad:
+        raise ValueError(f"--tools {', '.join(bad)}: tools are {', '.join(TOOLS)}")
+    cells = crosscheck(loops or list(LOOPS), tools or list(TOOLS), fmu_dir, stop)
+    table = markdown(cells, stop)
+    print(table, end="")
+    if out:
+        md = Path(out)
+        md.parent.mkdir(parents=True, exist_ok=True)
+        md.write_text(table)
+        write_csv(cells, md.with_suffix(".csv"))
+        print(f"wrote {md} and {md.with_suffix('.csv')}")
+    return 0
