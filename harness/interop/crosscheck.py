@@ -99,27 +99,56 @@ def initial_sets(theirs: pd.DataFrame, system) -> list[str]:
     return sets
 
 
-def _run_tool(tool: str, ssps: list[Path], out: Path, stop: float | None) -> str:
-    """The tool's process; '' or why it failed as a whole."""
-    command = [sys.executable, "-m", "harness.interop.tools", tool, str(out)]
-    command += ["-" if stop is None else repr(stop), *map(str, ssps)]
-    done = subprocess.run(command, capture_output=True, text=True)
+def run_tool(tool: str, ssps: list[Path], folder: Path, stop: str = "-") -> dict:
+    """Run `ssps` in `tool`'s own process: {ssp stem: its table, or why it did not run}.
+    `stop` as harness.interop.tools.stop_time reads it."""
+    command = [sys.executable, "-m", "harness.interop.tools", tool, str(folder), stop]
+    done = subprocess.run([*command, *map(str, ssps)], capture_output=True, text=True)
+    failed = ""
     if done.returncode != 0:
-        tail = " ".join(done.stderr.strip().splitlines()[-1:]) or f"exit {done.returncode}"
-        return f"{tool}'s process died (exit status {done.returncode}): {tail}"
-    return ""
+        tail = " ".join(done.stderr.strip().splitlines()[-1:])
+        failed = f"{tool}'s process died (exit status {done.returncode}): {tail}".rstrip(": ")
+    results: dict[str, pd.DataFrame | str] = {}
+    for ssp in ssps:
+        error, table = folder / f"{ssp.stem}.err", folder / f"{ssp.stem}.pkl"
+        if error.is_file():
+            results[ssp.stem] = error.read_text()
+        elif table.is_file():
+            results[ssp.stem] = pd.read_pickle(table)
+        else:
+            results[ssp.stem] = failed or f"{tool} wrote no result"
+    return results
+
+
+class OurRuns:
+    """harness.master's Jacobi runs, one per loop, stop and initial inputs."""
+
+    def __init__(self) -> None:
+        self._runs: dict[tuple, pd.DataFrame] = {}
+
+    def compare(self, ssp: Path, theirs: pd.DataFrame) -> tuple[float, str, float]:
+        """`deviation` of a tool's run of the catalogue `ssp` (or of its export) from
+        ours over the same time, started from the inputs the tool initialised."""
+        from ..master import run
+
+        system = system_of(ssp)
+        stop = round(float(theirs["time"].iloc[-1]) / system.step_size) * system.step_size
+        sets = tuple(initial_sets(theirs, system))
+        key = (str(ssp), stop, sets)
+        if key not in self._runs:
+            self._runs[key] = run(ssp, algorithm="jacobi", stop=stop, sets=list(sets))
+        columns = [f"{c}.{v}" for c, v in outputs_of(system)]
+        return deviation(theirs, self._runs[key], system.step_size, columns)
 
 
 def crosscheck(
     loops: list[str],
     tools: list[str],
     fmu_dir: Path,
-    stop: float | None = None,
+    stop: str = "-",
     progress=print,
 ) -> list[Cell]:
-    """Every tool x loop as cells (loop-major order)."""
-    from ..master import run as run_ours
-
+    """Every tool x loop as cells (loop-major order); `stop` as tools.stop_time reads it."""
     cells: dict[tuple[str, str], Cell] = {}
     with tempfile.TemporaryDirectory(prefix="sma_cosim_crosscheck_") as tmp:
         tmp = Path(tmp)
@@ -136,65 +165,52 @@ def crosscheck(
             else:
                 runnable.append(tool)
 
-        def one(tool: str) -> tuple[str, str, float]:
+        def one(tool: str) -> tuple[str, dict, float]:
             started = time.perf_counter()
             ssps = exported if tool in USES_EXPORT else catalogue
-            failed = _run_tool(tool, ssps, tmp / "runs" / tool, stop)
-            return tool, failed, time.perf_counter() - started
+            results = run_tool(tool, ssps, tmp / "runs" / tool, stop)
+            return tool, results, time.perf_counter() - started
 
+        ours = OurRuns()
         with ThreadPoolExecutor(max_workers=2) as pool:
-            for tool, failed, seconds in pool.map(one, runnable):
+            for tool, results, seconds in pool.map(one, runnable):
                 progress(f"crosscheck: {tool} ran {len(loops)} loop(s) in {seconds:.0f} s")
-                for loop in loops:
-                    folder = tmp / "runs" / tool
-                    if (folder / f"{loop}.err").is_file():
-                        reason = (folder / f"{loop}.err").read_text()
-                    elif not (folder / f"{loop}.pkl").is_file():
-                        reason = failed or f"{tool} wrote no result"
-                    else:
-                        reason = ""
-                    cells[loop, tool] = Cell(loop, tool, reason=reason)
-        ours_cache: dict[tuple, pd.DataFrame] = {}
-        for loop, ssp in zip(loops, catalogue, strict=True):
-            system = system_of(ssp)
-            columns = [f"{c}.{v}" for c, v in outputs_of(system)]
-            for tool in tools:
-                cell = cells[loop, tool]
-                if cell.reason:
-                    continue
-                theirs = pd.read_pickle(tmp / "runs" / tool / f"{loop}.pkl")
-                sets = tuple(initial_sets(theirs, system))
-                if (loop, sets) not in ours_cache:
-                    ours_cache[loop, sets] = run_ours(
-                        ssp, algorithm="jacobi", stop=stop, sets=list(sets)
-                    )
-                try:
-                    cell.deviation, cell.signal, cell.window = deviation(
-                        theirs, ours_cache[loop, sets], system.step_size, columns
-                    )
-                except ValueError as exc:
-                    cell.reason = str(exc)
+                for loop, ssp in zip(loops, catalogue, strict=True):
+                    cell = cells[loop, tool] = Cell(loop, tool)
+                    theirs = results[loop]
+                    if isinstance(theirs, str):
+                        cell.reason = theirs
+                        continue
+                    try:
+                        cell.deviation, cell.signal, cell.window = ours.compare(ssp, theirs)
+                    except ValueError as exc:
+                        cell.reason = str(exc)
     return [cells[loop, tool] for loop in loops for tool in tools]
 
 
 # --- the matrix ------------------------------------------------------------------------
 
 
+def _general(cell: Cell) -> str:
+    """The cell's reason with its loop's name as <loop>: one note for many loops."""
+    return cell.reason.replace(cell.loop, "<loop>")
+
+
 def _reasons(cells: list[Cell]) -> dict[str, int]:
     numbers: dict[str, int] = {}
     for cell in cells:
-        if cell.reason and cell.reason not in numbers:
-            numbers[cell.reason] = len(numbers) + 1
+        if cell.reason and _general(cell) not in numbers:
+            numbers[_general(cell)] = len(numbers) + 1
     return numbers
 
 
-def markdown(cells: list[Cell], stop: float | None = None) -> str:
+def markdown(cells: list[Cell], stop: str = "-") -> str:
     """The matrix loop x tool: largest deviation in % of the signal's span, or a note."""
     loops = list(dict.fromkeys(c.loop for c in cells))
     tools = list(dict.fromkeys(c.tool for c in cells))
     by = {(c.loop, c.tool): c for c in cells}
     numbers = _reasons(cells)
-    run_length = "each loop's stop time" if stop is None else f"{stop:g} s"
+    run_length = {"-": "each loop's stop time"}.get(stop, f"stop {stop}")
     lines = [
         f"Largest deviation from `sma-cosim run <loop> --algorithm jacobi` over the SSD's "
         f"outputs, in % of each signal's span ({run_length}; a match is <= "
@@ -208,7 +224,7 @@ def markdown(cells: list[Cell], stop: float | None = None) -> str:
         row = []
         for tool in tools:
             cell = by[loop, tool]
-            row.append(cell.text() if not cell.reason else f"not run [{numbers[cell.reason]}]")
+            row.append(cell.text() if not cell.reason else f"not run [{numbers[_general(cell)]}]")
         lines.append(f"| {loop} | " + " | ".join(row) + " |")
     matched = {
         t: sum(by[lp, t].deviation is not None and by[lp, t].deviation <= TOLERANCE for lp in loops)
@@ -242,6 +258,7 @@ def main_cli(loops: list[str], tools: list[str], fmu_dir: Path, stop, out: str |
     bad = [t for t in tools if t not in TOOLS]
     if bad:
         raise ValueError(f"--tools {', '.join(bad)}: tools are {', '.join(TOOLS)}")
+    stop = "-" if stop is None else repr(float(stop))
     cells = crosscheck(loops or list(LOOPS), tools or list(TOOLS), fmu_dir, stop)
     table = markdown(cells, stop)
     print(table, end="")

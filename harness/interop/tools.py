@@ -74,6 +74,15 @@ def outputs_of(system: System) -> list[tuple[str, str]]:
     ]
 
 
+def real_parameters(system: System) -> list[tuple[str, str]]:
+    return [
+        (comp.name, c.name)
+        for comp in system.components
+        for c in comp.connectors
+        if c.kind == "parameter" and c.type == "Real"
+    ]
+
+
 def connected_inputs(system: System) -> list[tuple[str, str]]:
     ends = {(c.end_element, c.end_connector) for c in system.connections}
     return [
@@ -126,13 +135,13 @@ def run_libcosim(ssp: Path, stop: float) -> pd.DataFrame:
 
 def run_ecos(ssp: Path, stop: float) -> pd.DataFrame:
     """ecos with the parameter set named after the system and the SSD's step; every Real
-    output and connected input read after initialisation and after each step."""
+    output, connected input and parameter read after initialisation and after each step."""
     from ecospy import EcosLib, EcosSimulation
     from ecospy.EcosSimulation import SimulationListener
 
     system = system_of(ssp)
     EcosLib.set_log_level("warn")
-    columns = [*outputs_of(system), *connected_inputs(system)]
+    columns = [*outputs_of(system), *connected_inputs(system), *real_parameters(system)]
     names = [f"{c}::{v}" for c, v in columns]
     rows: list[list[float]] = []
 
@@ -313,15 +322,26 @@ RUNNERS = {
 USES_EXPORT = {"fmpy-ssp", "container-fmpy", "container-c-host"}
 
 
+def stop_time(spec: str, system: System) -> float:
+    """STOP of the command line: '-' the SSD's stop time, 'steps=N' at most N communication
+    steps from the start, else seconds."""
+    if spec == "-":
+        return system.stop_time
+    if spec.startswith("steps="):
+        steps = int(spec.removeprefix("steps="))
+        return min(system.stop_time, system.start_time + steps * system.step_size)
+    return float(spec)
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python3 -m harness.interop.tools TOOL OUT STOP SSP...`: run each SSP in TOOL (one
     process per tool: the FMUs' Python modules stay loaded), writing OUT/<ssp stem>.pkl or,
-    when the tool cannot run it, OUT/<ssp stem>.err with the reason."""
+    when the tool cannot run it, OUT/<ssp stem>.err with the reason. STOP: see stop_time."""
     tool, out, stop, *ssps = argv if argv is not None else sys.argv[1:]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for ssp in map(Path, ssps):
-        limit = float(stop) if stop != "-" else system_of(ssp).stop_time
+        limit = stop_time(stop, system_of(ssp))
         try:
             frame = RUNNERS[tool](ssp, limit)
         except Exception as exc:  # the reason goes in the matrix, the next loop runs
