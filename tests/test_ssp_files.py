@@ -44,3 +44,28 @@ def test_every_loop_runs_to_its_stop_time(loop_results, name):
     result = loop_results(name)
     assert result["time"].iloc[-1] == pytest.approx(result.attrs["stop"])
     assert result.notna().all().all()
+
+
+@pytest.mark.parametrize("name", list(LOOPS))
+def test_every_parameter_set_of_an_ssd_bears_the_systems_name(name):
+    # ecos applies one named set across all components, and only the one init() names
+    root = etree.parse(str(SSP_SOURCES / f"{name}.ssd")).getroot()
+    sets = root.findall(
+        ".//{http://ssp-standard.org/SSP1/SystemStructureParameterValues}ParameterSet"
+    )
+    assert sets, name
+    assert {s.get("name") for s in sets} == {name}
+
+
+@pytest.mark.parametrize("name", list(LOOPS))
+def test_every_input_connector_of_an_ssd_is_driven_by_a_connection(name):
+    # fmpy's simulate_ssp wires an undriven input connector to the previous input's source
+    system = parse((SSP_SOURCES / f"{name}.ssd").read_bytes(), name)
+    driven = {(c.end_element, c.end_connector) for c in system.connections}
+    undriven = [
+        f"{comp.name}.{c.name}"
+        for comp in system.components
+        for c in comp.connectors
+        if c.kind == "input" and (comp.name, c.name) not in driven
+    ]
+    assert not undriven

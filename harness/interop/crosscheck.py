@@ -7,11 +7,12 @@ with harness.master's Jacobi run of the loop, the algorithm all of these tools s
 when a tool reports the inputs it propagated during initialisation (libcosim, ecos), our
 run starts from them, as libcosim_run does. The deviation of a loop is the largest, over
 the SSD's Real outputs, of max |tool - ours| / span of ours, at the communication points
-both recorded; a tool that cannot run a loop gets the reason instead.
+after the start both recorded; a tool that cannot run a loop gets the reason instead.
 """
 
 import csv
 import math
+import re
 import subprocess
 import sys
 import tempfile
@@ -54,10 +55,16 @@ class Cell:
 def deviation(theirs: pd.DataFrame, ours: pd.DataFrame, step: float, columns) -> tuple:
     """(largest |theirs - ours| / span of ours over `columns`, its column, the largest
     distance of theirs outside ours' range over the neighbouring communication points, the
-    reference checks' one-step time tolerance) at the points both tables have."""
+    reference checks' one-step time tolerance) at the points after the start both tables
+    have. The outputs at the start are left out: they are what each master's
+    initialisation computed (ours: from the start values; libcosim and ecos: after
+    propagating outputs into inputs until they settle; the container: one pass in its
+    order), not a result of the loop."""
     k_ours = np.rint(ours["time"].to_numpy() / step).astype(np.int64)
     k_theirs = np.rint(theirs["time"].to_numpy() / step).astype(np.int64)
     common, i_ours, i_theirs = np.intersect1d(k_ours, k_theirs, return_indices=True)
+    after_start = common > k_ours[0]
+    common, i_ours, i_theirs = common[after_start], i_ours[after_start], i_theirs[after_start]
     if len(common) < 2:
         raise ValueError("the runs share fewer than two communication points")
     worst, where, worst_window = 0.0, "", 0.0
@@ -193,7 +200,7 @@ def crosscheck(
 
 def _general(cell: Cell) -> str:
     """The cell's reason with its loop's name as <loop>: one note for many loops."""
-    return cell.reason.replace(cell.loop, "<loop>")
+    return re.sub(rf"(?<![A-Za-z0-9]){re.escape(cell.loop)}(?![A-Za-z0-9])", "<loop>", cell.reason)
 
 
 def _reasons(cells: list[Cell]) -> dict[str, int]:
