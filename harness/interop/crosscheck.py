@@ -133,9 +133,10 @@ class OurRuns:
     def __init__(self) -> None:
         self._runs: dict[tuple, pd.DataFrame] = {}
 
-    def compare(self, ssp: Path, theirs: pd.DataFrame) -> tuple[float, str, float]:
+    def compare(self, ssp: Path, theirs: pd.DataFrame, columns=None) -> tuple[float, str, float]:
         """`deviation` of a tool's run of the catalogue `ssp` (or of its export) from
-        ours over the same time, started from the inputs the tool initialised."""
+        ours over the same time, started from the inputs the tool initialised, over
+        `columns` (default: every Real output of the SSD)."""
         from ..master import run
 
         system = system_of(ssp)
@@ -144,7 +145,7 @@ class OurRuns:
         key = (str(ssp), stop, sets)
         if key not in self._runs:
             self._runs[key] = run(ssp, algorithm="jacobi", stop=stop, sets=list(sets))
-        columns = [f"{c}.{v}" for c, v in outputs_of(system)]
+        columns = columns or [f"{c}.{v}" for c, v in outputs_of(system)]
         return deviation(theirs, self._runs[key], system.step_size, columns)
 
 
