@@ -113,9 +113,13 @@ def _n_steps(system: System, stop: float) -> int:
 
 
 def _forget_fmu_modules(system: System) -> None:
-    from ..libcosim_run import _forget_fmu_modules as forget
-
-    forget(system)
+    """Drop the Python modules the run's FMUs imported (see libcosim_run): every tool
+    unpacks the FMUs into a temporary folder it deletes afterwards. An exported FMU's
+    entry module is named after it, its code package after the FMU it was copied from."""
+    entries = {Path(c.source).stem for c in system.components}
+    for name in list(sys.modules):
+        if name in entries or name.startswith("_smacosim_"):
+            del sys.modules[name]
 
 
 # --- libcosim --------------------------------------------------------------------------
