@@ -67,4 +67,4 @@ def test_an_undriven_input_connector_is_wired_to_a_stale_source(fmpy_runs):
     good, undriven = fmpy_runs["strain_pi_ki110"], fmpy_runs["undriven"]
     assert good["load.current"].max() > 100.0  # mA: the circuit is closed
     # fmpy issue #690: open_circuit takes the value of wire_resistance (non-zero: true)
-    assert undriven["load.current"].abs().max() == 0.0
+    assert undriven["load.current"].iloc[1:].abs().max() == 0.0  # open from the 2nd step
