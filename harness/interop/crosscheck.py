@@ -4,8 +4,9 @@ Each tool runs in its own process (its FMU instances and Python modules stay the
 crash costs one column, not the check), two at a time. Tools that read parameter bindings
 get the catalogue's .ssp; the others get the `sma-cosim export` copy. Each run is compared
 with harness.master's Jacobi run of the loop, the algorithm all of these tools step with;
-when a tool reports the inputs it propagated during initialisation (libcosim, ecos), our
-run starts from them, as libcosim_run does. The deviation of a loop is the largest, over
+when a tool reports what it propagated during initialisation (libcosim and ecos the
+inputs, the container the outputs at t = 0), our run starts from those inputs, as
+libcosim_run does. The deviation of a loop is the largest, over
 the SSD's Real outputs, of max |tool - ours| / span of ours, at the communication points
 after the start both recorded; a tool that cannot run a loop gets the reason instead.
 """
