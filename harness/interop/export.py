@@ -14,6 +14,7 @@ and the same packed as `<out>/<loop>.ssp`; its SSD has no parameter bindings and
 only the connected inputs and the outputs.
 """
 
+import json
 import shutil
 import tempfile
 import uuid
@@ -24,6 +25,7 @@ from pathlib import Path
 from lxml import etree
 
 from .. import ssv
+from ..archive import write_zip
 from ..catalogue import LOOPS
 from ..ssd import Component, System, to_xml
 
@@ -74,7 +76,9 @@ def _rewritten_description(xml: bytes, old: str, new: str, starts: dict, where: 
     returns (xml, starts coerced to the variables' types)."""
     root = etree.fromstring(xml)
     root.set("modelName", new)
-    root.set("guid", "{" + str(uuid.uuid4()) + "}")
+    # a new GUID, the same for the same FMU, copy and start values (the copy's code differs)
+    seed = f"{root.get('guid')} {new} {sorted(starts.items())!r}"
+    root.set("guid", "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, seed)) + "}")
     description = root.get("description", "")
     root.set("description", f"{old} with the start values of {where}. {description}".strip())
     cs = root.find("CoSimulation")
@@ -93,20 +97,23 @@ def _rewritten_description(xml: bytes, old: str, new: str, starts: dict, where: 
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8"), typed
 
 
-def _entry_module(original: str, base: str, new: str, starts: dict, where: str) -> str:
-    """The FMU's entry module (the build's, unchanged) plus the loop's subclass of its class:
-    the deepest subclass, named as the new model identifier, with the loop's start values."""
+DESCRIPTOR = "resources/sma_cosim_fmu.json"  # names the slave class the FMU binary creates
+
+
+def _export_module(module: str, base: str, new: str, starts: dict, where: str) -> str:
+    """A module of the FMU's package with the loop's subclass of its slave class: named as
+    the new model identifier, with the loop's start values."""
     return (
-        f"{original.rstrip()}\n\n\n"
-        f"# `sma-cosim export`: {where}\n"
-        "import dataclasses as _dataclasses  # noqa: E402\n\n"
+        f'"""`sma-cosim export`: {where}."""\n\n'
+        "import dataclasses as _dataclasses\n\n"
+        f"from .{module} import {base} as _Base\n\n"
         f"_LOOP_STARTS = {starts!r}\n\n\n"
-        f"class {new}({base}):\n"
+        f"class {new}(_Base):\n"
         f'    """{base} with the start values of {where}."""\n\n'
         "    variables = tuple(\n"
         "        _dataclasses.replace(v, start=_LOOP_STARTS[v.name]) if v.name in _LOOP_STARTS "
         "else v\n"
-        f"        for v in {base}.variables\n"
+        "        for v in _Base.variables\n"
         "    )\n"
     )
 
@@ -116,30 +123,27 @@ def export_fmu(fmu: Path, target: Path, new: str, starts: dict, where: str) -> d
     starts as the variables' types."""
     old = fmu.stem
     with zipfile.ZipFile(fmu) as src:
-        names = src.namelist()
-        if "resources/slavemodule.txt" not in names:
-            raise ExportError(f"{fmu}: no resources/slavemodule.txt (not a pythonfmu FMU)")
-        module = src.read("resources/slavemodule.txt").decode().strip()
-        entry = f"resources/{module}.py"
-        if entry not in names:
-            raise ExportError(f"{fmu}: its entry module {entry} is missing")
-        xml, typed = _rewritten_description(
-            src.read("modelDescription.xml"), old, new, starts, where
-        )
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                name, data = item.filename, src.read(item)
-                if name == "modelDescription.xml":
-                    data = xml
-                elif name == "resources/slavemodule.txt":
-                    data = new.encode()
-                elif name == entry:
-                    name = f"resources/{new}.py"
-                    data = _entry_module(data.decode(), module, new, typed, where).encode()
-                elif name.startswith("binaries/") and Path(name).name.startswith(f"{old}."):
-                    name = str(Path(name).with_name(new + Path(name).name[len(old) :]))
-                dst.writestr(name, data)
+        names = set(src.namelist())
+        if DESCRIPTOR not in names:
+            raise ExportError(f"{fmu}: no {DESCRIPTOR} (not an FMU of `sma-cosim build`)")
+        descriptor = json.loads(src.read(DESCRIPTOR))
+        content = {name: src.read(name) for name in names if not name.endswith("/")}
+    xml, typed = _rewritten_description(
+        content.pop("modelDescription.xml"), old, new, starts, where
+    )
+    package = descriptor["package"]
+    content[f"resources/{package}/sma_cosim_export.py"] = _export_module(
+        descriptor["module"], descriptor["class"], new, typed, where
+    ).encode()
+    content[DESCRIPTOR] = json.dumps(
+        {"package": package, "module": "sma_cosim_export", "class": new}, indent=1
+    ).encode()
+    for name in [n for n in content if n.startswith("binaries/")]:
+        if Path(name).name.startswith(f"{old}."):
+            binary = Path(name).name
+            content[str(Path(name).with_name(new + binary[len(old) :]))] = content.pop(name)
+    content["modelDescription.xml"] = xml
+    write_zip(target, content)
     return typed
 
 
@@ -201,8 +205,6 @@ def export(loop: str, out: Path, fmu_dir: Path, ssv_files=()) -> Export:
         staging.rename(folder)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as zf:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file():
-                zf.write(path, path.relative_to(folder).as_posix())
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    write_zip(packed, {p.relative_to(folder).as_posix(): p.read_bytes() for p in files})
     return Export(folder, packed, fmus, starts)

@@ -112,16 +112,6 @@ def _n_steps(system: System, stop: float) -> int:
     return round((stop - system.start_time) / system.step_size)
 
 
-def _forget_fmu_modules(system: System) -> None:
-    """Drop the Python modules the run's FMUs imported (see libcosim_run): every tool
-    unpacks the FMUs into a temporary folder it deletes afterwards. An exported FMU's
-    entry module is named after it, its code package after the FMU it was copied from."""
-    entries = {Path(c.source).stem for c in system.components}
-    for name in list(sys.modules):
-        if name in entries or name.startswith("_smacosim_"):
-            del sys.modules[name]
-
-
 # --- libcosim --------------------------------------------------------------------------
 
 
@@ -164,7 +154,6 @@ def run_ecos(ssp: Path, stop: float) -> pd.DataFrame:
         sim.add_listener("sma-cosim", Recorder())
         sim.step(_n_steps(system, stop))
         sim.terminate()
-    _forget_fmu_modules(system)
     table = np.array(rows)
     frame = pd.DataFrame(table[:, 1:], columns=[f"{c}.{v}" for c, v in columns])
     frame.insert(0, "time", table[:, 0])
@@ -185,8 +174,6 @@ def run_fmpy_ssp(ssp: Path, stop: float) -> pd.DataFrame:
         result = simulate_ssp(str(ssp), start_time=system.start_time, stop_time=stop, step_size=h)
     except Exception as exc:
         raise ToolError(f"{ssp}: fmpy simulate_ssp: {type(exc).__name__}: {exc}") from None
-    finally:
-        _forget_fmu_modules(system)
     result = result[:n]  # its `while time < stop` on a summed time may add a step
     frame = pd.DataFrame({name: result[name] for name in result.dtype.names[1:]})
     frame.insert(0, "time", system.start_time + h * np.arange(1, len(result) + 1))
@@ -238,8 +225,6 @@ def run_container_fmpy(ssp: Path, stop: float) -> pd.DataFrame:
             )
         except Exception as exc:
             raise ToolError(f"{ssp}: container under fmpy: {type(exc).__name__}: {exc}") from None
-        finally:
-            _forget_fmu_modules(system)
     frame = pd.DataFrame({names[n]: result[n] for n in names})
     frame.insert(0, "time", result["time"])
     return frame
@@ -249,17 +234,17 @@ C_HOST_SOURCE = Path(__file__).resolve().parents[2] / "tests" / "c_host" / "fmi2
 
 
 def _c_host(folder: Path) -> Path:
-    from .. import shim
+    from .. import fmu_binary
 
     if not C_HOST_SOURCE.is_file():
         raise ToolError(f"{C_HOST_SOURCE}: the C host's source is not here (a source tree)")
     host = folder / "fmi2_host"
     subprocess.run(
         [
-            shim.compiler(),
+            fmu_binary.compiler(),
             "-std=c11",
             "-O2",
-            f"-I{shim.FMI_HEADERS}",
+            f"-I{fmu_binary.FMI_HEADERS}",
             "-o",
             str(host),
             str(C_HOST_SOURCE),
