@@ -11,7 +11,6 @@ applied to any loop with `--ssv`.
 
 import shutil
 import tempfile
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from fmus.sma_wire.model import BIAS_SPRING, LOAD_CASES_KG
 from fmus.sma_wire.model import DEFAULTS as WIRE
 
 from . import ssv
+from .archive import write_zip
 from .build import discover
 from .ssd import Component, Connection, Connector, System, to_xml
 from .ssd import read as read_ssd
@@ -413,14 +413,13 @@ def pack(ssd_path: Path, fmu_dir: Path, out_dir: Path) -> Path:
     an unpacked copy). The result is self-contained and relocatable."""
     system = read_ssd(ssd_path)
     out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{ssd_path.stem}.ssp"
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.write(ssd_path, "SystemStructure.ssd")
-        for fmu in fmus_of(system):
-            zf.write(fmu_dir / f"{fmu}.fmu", f"resources/{fmu}.fmu")
-        for path in sorted(PARAMETERS.glob("*.ssv")):
-            zf.write(path, f"resources/{path.name}")
-    return target
+    content = {"SystemStructure.ssd": ssd_path.read_bytes()}
+    for fmu in fmus_of(system):
+        content[f"resources/{fmu}.fmu"] = (fmu_dir / f"{fmu}.fmu").read_bytes()
+    for path in sorted(PARAMETERS.glob("*.ssv")):
+        content[f"resources/{path.name}"] = path.read_bytes()
+    # byte-reproducible (no file dates inside) and atomic, like the FMUs
+    return write_zip(out_dir / f"{ssd_path.stem}.ssp", content)
 
 
 def run_system(system: System, fmu_dir: Path, **options):

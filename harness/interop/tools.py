@@ -270,7 +270,7 @@ def run_container_c_host(ssp: Path, stop: float) -> pd.DataFrame:
         outputs = list(names)
         script = tmp / "script.txt"
         lines = [f"output {refs[n]}" for n in outputs]
-        lines += [f"step {system.step_size!r}"] + ["row"] * _n_steps(system, stop)
+        lines += [f"step {system.step_size!r}", "initial"] + ["row"] * _n_steps(system, stop)
         script.write_text("\n".join(lines) + "\n")
         unpacked = Path(extract(str(fmu), unzipdir=str(tmp / "unpacked")))
         done = subprocess.run(

@@ -14,6 +14,7 @@
  *   output <vr>                 a Real output printed after each step, in order
  *   step <size>                 communication step size
  *   keep-loaded                 do not dlclose the FMU at the end (default: unload it)
+ *   initial                     print the time and the outputs after initialisation
  *   row <v1> <v2> ...           one step: the input values, then fmi2DoStep
  *
  * Exit status: 0 on success, 1 if fmi2Instantiate returns NULL, 2 on a bad script or
@@ -157,6 +158,16 @@ int main(int argc, char **argv)
             h = strtod(line + 5, NULL);
         } else if (strcmp(line, "keep-loaded") == 0) {
             keep_loaded = 1;
+        } else if (strcmp(line, "initial") == 0) { /* the outputs after initialisation */
+            if (!initialised) {
+                check(exit_init(c), "fmi2ExitInitializationMode");
+                initialised = 1;
+            }
+            check(get_real(c, output_vr, (size_t)n_outputs, outputs), "fmi2GetReal");
+            printf("%.17g", t);
+            for (int i = 0; i < n_outputs; i++)
+                printf(" %.17g", outputs[i]);
+            putchar('\n');
         } else if (strncmp(line, "row", 3) == 0) {
             if (!initialised) {
                 check(exit_init(c), "fmi2ExitInitializationMode");
