@@ -2,6 +2,7 @@
 
 import json
 import zipfile
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -44,3 +45,19 @@ def test_identical_sources_give_the_same_guid(wire_fmu, tmp_path):
 def test_unknown_fmu_name_is_refused_listing_the_known_ones(tmp_path):
     with pytest.raises(BuildError, match=r"unknown FMU.*Nope.*known: .*SmaWire"):
         build_all(tmp_path, only=["Nope"])
+
+
+def test_a_loop_packed_again_after_its_files_are_touched_is_byte_identical(fmu_dir, tmp_path):
+    # a rebuild rewrites every file (new modification times) with the same content: the
+    # SSP must not change, or every sweep point hashed on it would run again
+    import os
+    import shutil
+
+    from harness.catalogue import SSP_SOURCES, pack
+
+    ssd = shutil.copy(SSP_SOURCES / "strain_pi_ki55.ssd", tmp_path / "strain_pi_ki55.ssd")
+    fmus = shutil.copytree(fmu_dir, tmp_path / "fmus")
+    first = pack(Path(ssd), fmus, tmp_path / "a").read_bytes()
+    for path in [Path(ssd), *Path(fmus).iterdir()]:
+        os.utime(path, (1_000_000_000, 1_000_000_000))
+    assert pack(Path(ssd), fmus, tmp_path / "b").read_bytes() == first
