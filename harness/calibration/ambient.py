@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..catalogue import LOOPS, PARAMETERS, component, run_system
+from ..catalogue import LOOPS, PARAMETERS, component, driven_inputs_only, run_system
 from ..ssd import Connection, System
 
 LOOP = "strain_pi_ki55"
@@ -38,22 +38,26 @@ def _with_ambient_input(system: System) -> System:
         {"command": "K"},
     )
     connections = [*system.connections, Connection("ambient", "command", "wire", "T_amb_offset")]
-    return System(
-        system.name + "_ambient",
-        system.description,
-        [source, *system.components],
-        connections,
-        system.stop_time,
+    return driven_inputs_only(
+        System(
+            system.name + "_ambient",
+            system.description,
+            [source, *system.components],
+            connections,
+            system.stop_time,
+        )
     )
 
 
 def run_cases(fmu_dir: Path, stop: float = 150.0) -> list[AmbientCase]:
     ssv = [str(PARAMETERS / "wire_thermal.ssv")]
     system = LOOPS[LOOP].build()
+    # the loop with every connector: its SSD leaves the ambient input out, undriven
+    full = LOOPS[LOOP].factory()
     cases = [
         ("T_amb 25 C", system, []),
         ("T_amb 40 C (parameter)", system, ["wire.T_amb=40"]),
-        (f"+{STEP_K:g} K at {STEP_AT:g} s (input)", _with_ambient_input(system), []),
+        (f"+{STEP_K:g} K at {STEP_AT:g} s (input)", _with_ambient_input(full), []),
     ]
     return [
         AmbientCase(label, run_system(s, fmu_dir, ssv_files=ssv, sets=sets, stop=stop))
