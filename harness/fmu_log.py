@@ -29,9 +29,6 @@ class FmuLog:
     def errors(self, since: int = 0) -> list[str]:
         return [t for label, _, t in self.messages[since:] if label in ("ERROR", "FATAL")]
 
-    def first_error(self, since: int = 0) -> str | None:
-        return next(iter(self.errors(since)), None)
-
     def last_error(self, since: int = 0) -> str | None:
         """The latest error: the one the failing call logged."""
         errors = self.errors(since)

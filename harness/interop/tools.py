@@ -65,32 +65,27 @@ def system_of(ssp: Path) -> System:
         return parse(zf.read("SystemStructure.ssd"), str(ssp))
 
 
-def outputs_of(system: System) -> list[tuple[str, str]]:
+def real_connectors(system: System, kind: str) -> list[tuple[str, str]]:
+    """(component, connector) of every Real connector of `kind`, in SSD order."""
     return [
         (comp.name, c.name)
         for comp in system.components
         for c in comp.connectors
-        if c.kind == "output" and c.type == "Real"
+        if c.kind == kind and c.type == "Real"
     ]
+
+
+def outputs_of(system: System) -> list[tuple[str, str]]:
+    return real_connectors(system, "output")
 
 
 def real_parameters(system: System) -> list[tuple[str, str]]:
-    return [
-        (comp.name, c.name)
-        for comp in system.components
-        for c in comp.connectors
-        if c.kind == "parameter" and c.type == "Real"
-    ]
+    return real_connectors(system, "parameter")
 
 
 def connected_inputs(system: System) -> list[tuple[str, str]]:
     ends = {(c.end_element, c.end_connector) for c in system.connections}
-    return [
-        (comp.name, c.name)
-        for comp in system.components
-        for c in comp.connectors
-        if c.kind == "input" and c.type == "Real" and (comp.name, c.name) in ends
-    ]
+    return [end for end in real_connectors(system, "input") if end in ends]
 
 
 def unavailable(tool: str) -> str | None:
