@@ -6,8 +6,8 @@
 
 
 def run(ssp, **options):
-    """Run an SSP loop; see `harness.master.run` for the options."""
-    from .master import run as _run
+    """Run an SSP loop; see `harness.master.algorithm.run` for the options."""
+    from harness.master.algorithm import run as _run
 
     return _run(ssp, **options)
 

@@ -4,8 +4,14 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
-from harness.build import build_all
+from harness.build.fmus import build_all
+
+# The suite is deterministic: property tests draw the same examples on every run (a failure
+# found once is found again), and keep no example database in the working tree.
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.load_profile("deterministic")
 
 
 @pytest.fixture(scope="session")
@@ -23,7 +29,7 @@ def wire_fmu(fmu_dir) -> Path:
 @pytest.fixture(scope="session")
 def ssp_dir(fmu_dir, tmp_path_factory) -> Path:
     """Every catalogue loop packed as .ssp from the committed SSDs and fresh FMUs."""
-    from harness.catalogue import pack_all
+    from harness.ssp.catalogue import pack_all
 
     out = tmp_path_factory.mktemp("ssp")
     pack_all(fmu_dir, out)
@@ -33,7 +39,7 @@ def ssp_dir(fmu_dir, tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def loop_results(ssp_dir):
     """Run each catalogue loop once per session (Gauss-Seidel), memoised by name."""
-    from harness.master import run
+    from harness.master.algorithm import run
 
     cache: dict[tuple, object] = {}
 
@@ -49,7 +55,7 @@ def loop_results(ssp_dir):
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory) -> Path:
     """tests/c_host/fmi2_host.c compiled: a plain C FMI host with no Python linked."""
-    from harness import fmu_binary
+    from harness.build import binary as fmu_binary
 
     out = tmp_path_factory.mktemp("c_host") / "fmi2_host"
     source = Path(__file__).parent / "c_host" / "fmi2_host.c"
@@ -68,7 +74,7 @@ def c_host(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def quick_report(fmu_dir, ssp_dir, tmp_path_factory) -> Path:
     """`sma-cosim report --quick` built once per session (test_report, test_report_browser)."""
-    from harness.cli import main
+    from harness.cli.main import main
 
     out = tmp_path_factory.mktemp("report")
     args = ["report", "--quick", "--out", str(out), "--ssp", str(ssp_dir), "--fmus", str(fmu_dir)]

@@ -6,7 +6,7 @@ Two polynomials, heating and cooling branch, in the normalised variable
 [inverse_min, inverse_max], the range the model was fitted on, and the current to >= 0.
 The thesis's power polynomial is one such model (both branches, center 0, scale 1, range
 0-9.4 W/m); the strain and resistance ones are fitted on the plant's ramp characterisation
-by `sma-cosim fit-inverse` (harness/inverse_models.py), as the thesis did in MATLAB.
+by `sma-cosim fit-inverse` (harness/analysis/inverse_models.py), as the thesis did in MATLAB.
 """
 
 from collections.abc import Mapping, Sequence

@@ -18,9 +18,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .fit import Evaluator, FitParameter, fit
-from .report import write_outputs
-from .targets import TargetError, read_metrics, read_series
+from harness.calibration.fit import Evaluator, FitParameter, fit
+from harness.calibration.report import write_outputs
+from harness.calibration.targets import TargetError, read_metrics, read_series
 
 __all__ = ["CalibrationResult", "TargetError", "calibrate", "parse_parameter"]
 
@@ -38,11 +38,12 @@ class CalibrationResult:
 
 def _declared(loop: str) -> dict[str, tuple[str, dict]]:
     """component -> (FMU identifier, {variable name: Variable}) of a catalogue loop."""
-    from ..catalogue import LOOPS, _declarations
+    from harness.ssp.catalogue import LOOPS
+    from harness.ssp.components import declarations
 
     if loop not in LOOPS:
         raise TargetError(f"loop {loop!r} is not in the catalogue (sma-cosim list)")
-    declarations = _declarations()
+    declarations = declarations()
     system = LOOPS[loop].build()
     out = {}
     for c in system.components:
@@ -105,8 +106,7 @@ def parse_parameter(text: str, loops: list[str]) -> FitParameter:
 def _steps(loop: str) -> tuple[list[tuple[float, float]], list[float]]:
     """(before, after) of each command step and the length (s) of each step."""
     from fmus.controllers.command import parse_profile
-
-    from ..catalogue import LOOPS
+    from harness.ssp.catalogue import LOOPS
 
     system = LOOPS[loop].build()
     command = next((c for c in system.components if c.name == "command"), None)
@@ -166,9 +166,9 @@ def calibrate(
             raise TargetError(f"--series {loop}={path}: {loop} is not among the fitted loops")
         series_targets.append(read_series(loop, path, weight))
     if ssp_of is None:
-        from ..cli import _ssp_path
+        from harness.ssp.workspace import ssp_path
 
-        ssp_of = _ssp_path
+        ssp_of = ssp_path
     ssps = {loop: Path(ssp_of(loop)) for loop in loops}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

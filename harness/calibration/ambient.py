@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..catalogue import LOOPS, PARAMETERS, component, driven_inputs_only, run_system
-from ..ssd import Connection, System
+from harness.master.system import run_system
+from harness.ssp.catalogue import LOOPS, PARAMETERS, driven_inputs_only
+from harness.ssp.components import component
+from harness.ssp.ssd import Connection, System
 
 LOOP = "strain_pi_ki55"
 STEP_AT = 75.0  # s, mid-way through the 2.5 % step

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .targets import MetricTarget, SeriesTarget, TargetError
+from harness.calibration.targets import MetricTarget, SeriesTarget, TargetError
 
 DIFF_STEP = 0.05  # of the scaled range
 
@@ -121,7 +121,7 @@ class Evaluator:
         return outer[0]
 
     def batch(self, batch: list[dict[str, float]]) -> list[Evaluation]:
-        from ..sweeps import Point, run_sweep
+        from harness.sweeps import Point, run_sweep
 
         keys = [tuple(sorted(v.items())) for v in batch]
         todo = [v for k, v in zip(keys, batch, strict=True) if k not in self._memo]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import ssv
+from harness.ssp import ssv
 
 
 def _fmt(value) -> str:
@@ -159,7 +159,7 @@ def _plot(out: Path, loop: str, evaluator, initial, best) -> Path | None:
 
 
 def _rerun(evaluator, loop: str, values: dict):
-    from ..master import run
+    from harness.master.algorithm import run
 
     try:
         return run(

@@ -4,7 +4,7 @@
   tools that read only components and connections), plus the SSD, folder and .ssp;
 - `tools`: how each third-party master installed here runs an SSP (libcosim, ecos, fmpy's
   `simulate_ssp`, fmu-manipulation-toolbox's container), each returning the table
-  `harness.master.run` returns, or saying why it cannot run;
+  `harness.master.algorithm.run` returns, or saying why it cannot run;
 - `crosscheck`: every tool x loop against our Jacobi run, as a matrix.
 
 Nothing here is imported by the master or the catalogue: the arrows point into them only.

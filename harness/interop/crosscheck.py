@@ -3,7 +3,7 @@
 Each tool runs in its own process (its FMU instances and Python modules stay there, and a
 crash costs one column, not the check), two at a time. Tools that read parameter bindings
 get the catalogue's .ssp; the others get the `sma-cosim export` copy. Each run is compared
-with harness.master's Jacobi run of the loop, the algorithm all of these tools step with;
+with harness.master.algorithm's Jacobi run of the loop, the algorithm all of these tools step with;
 when a tool reports what it propagated during initialisation (libcosim and ecos the
 inputs, the container the outputs at t = 0), our run starts from those inputs, as
 libcosim_run does. The deviation of a loop is the largest, over
@@ -26,10 +26,10 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-from ..catalogue import LOOPS, pack
-from ..catalogue import SSP_SOURCES as SSD_DIR
-from . import export as export_mod
-from .tools import TOOLS, USES_EXPORT, outputs_of, system_of, unavailable
+from harness.interop import export as export_mod
+from harness.interop.tools import TOOLS, USES_EXPORT, outputs_of, system_of, unavailable
+from harness.ssp.catalogue import LOOPS, pack
+from harness.ssp.catalogue import SSP_SOURCES as SSD_DIR
 
 #: a loop matches when no output deviates more than this fraction of its span
 TOLERANCE = 0.005
@@ -129,7 +129,7 @@ def run_tool(tool: str, ssps: list[Path], folder: Path, stop: str = "-") -> dict
 
 
 class OurRuns:
-    """harness.master's Jacobi runs, one per loop, stop and initial inputs."""
+    """harness.master.algorithm's Jacobi runs, one per loop, stop and initial inputs."""
 
     def __init__(self) -> None:
         self._runs: dict[tuple, pd.DataFrame] = {}
@@ -138,7 +138,7 @@ class OurRuns:
         """`deviation` of a tool's run of the catalogue `ssp` (or of its export) from
         ours over the same time, started from the inputs the tool initialised, over
         `columns` (default: every Real output of the SSD)."""
-        from ..master import run
+        from harness.master.algorithm import run
 
         system = system_of(ssp)
         stop = round(float(theirs["time"].iloc[-1]) / system.step_size) * system.step_size

@@ -24,10 +24,10 @@ from pathlib import Path
 
 from lxml import etree
 
-from .. import ssv
-from ..archive import write_zip
-from ..catalogue import LOOPS
-from ..ssd import Component, System, to_xml
+from harness.build.archive import write_zip
+from harness.ssp import ssv
+from harness.ssp.catalogue import LOOPS
+from harness.ssp.ssd import Component, System, to_xml
 
 TYPED = ("Real", "Integer", "Boolean", "String")
 

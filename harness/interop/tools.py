@@ -1,7 +1,7 @@
 """The third-party masters that install here, each run as its user would run it.
 
 Every runner takes a packed .ssp and a stop time and returns a table laid out like
-`harness.master.run`'s: a `time` column and `component.connector` columns, at least every
+`harness.master.algorithm.run`'s: a `time` column and `component.connector` columns, at least every
 Real output connector of the SSD. Rows are communication points from the start; each
 tool's own quirks of recording are undone here (documented per runner), never its results.
 
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..ssd import System, parse
+from harness.ssp.ssd import System, parse
 
 TOOLS = ("libcosim", "ecos", "fmpy-ssp", "container-fmpy", "container-c-host")
 
@@ -111,7 +111,7 @@ def _n_steps(system: System, stop: float) -> int:
 
 
 def run_libcosim(ssp: Path, stop: float) -> pd.DataFrame:
-    from ..libcosim_run import LibcosimError, run
+    from harness.interop.libcosim_run import LibcosimError, run
 
     try:
         return run(ssp, stop)
@@ -229,7 +229,7 @@ C_HOST_SOURCE = Path(__file__).resolve().parents[2] / "tests" / "c_host" / "fmi2
 
 
 def _c_host(folder: Path) -> Path:
-    from .. import fmu_binary
+    from harness.build import binary as fmu_binary
 
     if not C_HOST_SOURCE.is_file():
         raise ToolError(f"{C_HOST_SOURCE}: the C host's source is not here (a source tree)")

@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from fmus.controllers.narma import DELAY
-
-from ..catalogue import open_loop, run_system
+from harness.master.system import run_system
+from harness.ssp.catalogue import open_loop
 
 SAMPLE_TIME = 0.01  # s, the controller's clock
 MIN_CURRENT = 100.0  # mA, the thesis's NARMA-L2 minimum

@@ -16,10 +16,9 @@ import scipy
 from fmus.controllers.narma import WEIGHTS_DIR, weights_name
 from fmus.sma_wire.model import DEFAULTS as WIRE
 from fmus.sma_wire.model import LOAD_CASES_KG
-
-from ..catalogue import FEEDBACK_UNITS
-from . import data, report
-from .train import N_U, N_Y, THESIS_EPOCHS, evaluation, train, weight_file, write_json
+from harness.narma import data, report
+from harness.narma.train import N_U, N_Y, THESIS_EPOCHS, evaluation, train, weight_file, write_json
+from harness.ssp.catalogue import FEEDBACK_UNITS
 
 #: Delay-line spacing in 100 Hz samples (design choice, see README): 0.1 s taps make the
 #: model predict 0.2 s ahead, about the bench's loop delay. With 1-sample taps the model

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import save_figure
-from .data import Examples
+from harness.common.atomic import save_figure
+from harness.narma.data import Examples
 
 
 def plot_prediction(

@@ -22,10 +22,9 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from fmus.controllers.narma import DELAY, WEIGHTS_FORMAT, WEIGHTS_VERSION
-
-from ..atomic import write_text
-from . import network
-from .data import SAMPLE_TIME, Examples
+from harness.common.atomic import write_text
+from harness.narma import network
+from harness.narma.data import SAMPLE_TIME, Examples
 
 #: Epochs per feedback variable, as the thesis (spec 5).
 THESIS_EPOCHS = {"strain": 1000, "resistance": 1000, "power": 3000}

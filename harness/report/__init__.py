@@ -19,13 +19,12 @@ from importlib.metadata import version
 from pathlib import Path
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
-
-from .. import ssv
-from ..actuator import THESIS_ACTUATOR
-from ..atomic import write_text
-from ..catalogue import LOOPS, PARAMETERS
-from . import figures, findings, page, plan, runs, thesis
-from . import ramps as ramp_stats
+from harness.analysis.characterisation import VALID_MIN_MA
+from harness.common.atomic import write_text
+from harness.report import figures, findings, page, plan, runs, thesis
+from harness.ssp import ssv
+from harness.ssp.actuator import THESIS_ACTUATOR
+from harness.ssp.catalogue import LOOPS, PARAMETERS
 
 TOOLS = ("sma-cosim", "fmpy", "pythonfmu", "numpy", "scipy", "pandas", "matplotlib", "lxml")
 
@@ -94,7 +93,7 @@ def _summary(loops, ramps, bode_result, wall: float) -> str:
 
 def _units() -> dict[str, dict[str, str]]:
     """Declared units of every FMU parameter, per FMU: '' where it depends on the loop."""
-    from ..build import discover
+    from harness.build.fmus import discover
 
     return {
         s.identifier: {v.name: v.unit or "" for v in s.slave_class.variables} for s in discover()
@@ -186,7 +185,7 @@ def _model_section(loops: list[runs.LoopResult], versions: dict[str, str]) -> st
 def _characterisation(ramps: list[runs.RampResult], out: Path) -> str:
     parts = [
         f"<p>Statistics and resistance curves of DAQ-measured ramps over currents of at least "
-        f"{ramp_stats.VALID_MIN_MA:g} mA: resistance is measured as V/I, which near 0 mA "
+        f"{VALID_MIN_MA:g} mA: resistance is measured as V/I, which near 0 mA "
         "divides the DAQ's noise by almost nothing. The wire FMU alone computes its "
         "resistance at any current, as the thesis's model did. The thesis's polynomials are "
         "drawn over the range they were fitted on.</p>"
@@ -269,7 +268,7 @@ def build_report(
             f"<p>{page.esc(THESIS_ACTUATOR.wires)} x {THESIS_ACTUATOR.length_mm:g} mm wires, "
             f"{THESIS_ACTUATOR.mass_kg:g} kg ({THESIS_ACTUATOR.stress_MPa:.0f} MPa), in series "
             f"electrically, {THESIS_ACTUATOR.current_limit_mA:g} mA limit, cooling "
-            f"{THESIS_ACTUATOR.rate_cool:.2f} %/s (harness/actuator.py). Its ramp and "
+            f"{THESIS_ACTUATOR.rate_cool:.2f} %/s (harness/ssp/actuator.py). Its ramp and "
             f'maximum displacement: <a href="#{page.ramp_id(plan.ACTUATOR)}">characterisation'
             "</a>.</p>"
             + _figures(

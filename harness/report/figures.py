@@ -2,10 +2,10 @@
 
 from pathlib import Path
 
-from ..atomic import save_figure
-from ..catalogue import FEEDBACK_UNITS as UNITS
-from .plan import FEEDBACKS, PLANTS
-from .runs import LoopResult
+from harness.common.atomic import save_figure
+from harness.report.plan import FEEDBACKS, PLANTS
+from harness.report.runs import LoopResult
+from harness.ssp.catalogue import FEEDBACK_UNITS as UNITS
 
 COLORS = {"140 MPa": "k", "90 MPa": "tab:blue", "210 MPa": "tab:red", "spring": "tab:green"}
 

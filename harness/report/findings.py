@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..metrics import StepMetrics
-from . import page, thesis
-from .runs import BodeResult, LoopResult, RampResult
+from harness.analysis.metrics import StepMetrics
+from harness.report import page, thesis
+from harness.report.runs import BodeResult, LoopResult, RampResult
 
 CURRENT = "controller.current_command"
 LIMIT_TOLERANCE_MA = 0.5  # a current within this of its run's extreme is held at a limit

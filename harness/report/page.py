@@ -13,10 +13,10 @@ import os
 import re
 from pathlib import Path
 
-from ..metrics import StepMetrics
-from . import thesis
-from .plan import ACTUATOR, PLANTS
-from .runs import BodeResult, LoopResult, RampResult
+from harness.analysis.metrics import StepMetrics
+from harness.report import thesis
+from harness.report.plan import ACTUATOR, PLANTS
+from harness.report.runs import BodeResult, LoopResult, RampResult
 
 CSS = """
 html { -webkit-text-size-adjust: 100%; }
@@ -36,7 +36,7 @@ li { margin: 0.2em 0; }
 """
 METRICS_ID = "metrics-and-units"  # slug of its section title
 METRIC_HEADS = ("ss err (%)", "overshoot (%)", "rise95 (s)", "settle2 (s)")
-#: The metrics' definitions (harness/metrics.py), shown once and linked from each table.
+#: The metrics' definitions (harness/analysis/metrics.py), shown once and linked from each table.
 GLOSSARY = (
     (
         "ss err (%)",

@@ -9,7 +9,7 @@ added to the catalogue appears in the report without a change here.
 import re
 from dataclasses import dataclass
 
-from ..catalogue import LOOPS, PARAMETERS
+from harness.ssp.catalogue import LOOPS, PARAMETERS
 
 #: Single-wire plants of the thesis: label -> load-variant parameter set (None: the loops'
 #: own 140 MPa dead weight).

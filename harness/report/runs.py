@@ -1,6 +1,7 @@
 """Running the report's experiments with the project's own tools: the master for catalogue
-loops, `harness.characterisation` for the ramp, `harness.bode` for the sine sweep,
-`harness.metrics` for the per-step figures and `harness.plotting` for the pictures."""
+loops, `harness.analysis.characterisation` for the ramp, `harness.analysis.bode` for the
+sine sweep, `harness.analysis.metrics` for the per-step figures and
+`harness.analysis.plotting` for the pictures."""
 
 import time
 from collections.abc import Callable
@@ -11,15 +12,14 @@ import numpy as np
 import pandas as pd
 
 from fmus.sma_wire.model import BIAS_SPRING, LOAD_CASES_KG
-
-from .. import bode
-from .. import characterisation as ch
-from ..actuator import THESIS_CURRENT_LIMIT_MA, characterisation_stop
-from ..master import run
-from ..metrics import StepMetrics, loop_metrics, true_output
-from ..plotting import plot_run
-from . import ramps
-from .plan import ACTUATOR, LoopRun
+from harness.analysis import bode
+from harness.analysis import characterisation as ch
+from harness.analysis.metrics import StepMetrics, loop_metrics, true_output
+from harness.analysis.plotting import plot_run
+from harness.master.algorithm import run
+from harness.report import ramps
+from harness.report.plan import ACTUATOR, LoopRun
+from harness.ssp.actuator import THESIS_CURRENT_LIMIT_MA, characterisation_stop
 
 Progress = Callable[[str], None]
 QUICK_RAMP_RATE = 10 * ch.RAMP_RATE_MA_PER_S  # still quasi-static: 2.2 mA/s
@@ -97,7 +97,7 @@ def run_loops(
 
 
 def ramp_table(frame: pd.DataFrame, prefix: str) -> np.ndarray:
-    """A master result as the structured table harness.characterisation reads (current
+    """A master result as the structured table harness.analysis.characterisation reads (current
     from the electronic load, feedback from `prefix`: `daq` measured, `wire` true)."""
     names = ("time", "current", "strain", "resistance", "power", "displacement")
     columns = [
@@ -120,7 +120,7 @@ def wire_ramps(fmu_dir: Path, out: Path, quick: bool, progress: Progress | None 
         table = ch.run_ramp(fmu_dir / "SmaWire.fmu", parameters, peak_mA=peak, rate=rate)
         png = out / f"characterisation_{label.replace(' ', '')}.png"
         title = f"Wire FMU, ramp 0-{peak:g}-0 mA at {rate:g} mA/s, {label}"
-        ramps.plot(table, png, title, measured=False)
+        ch.plot(table, png, title, measured=False)
         results.append(
             RampResult(
                 label,
@@ -154,7 +154,7 @@ def bench_ramps(ssp_dir: Path, out: Path, quick: bool, progress: Progress | None
         table = ramp_table(frame, "daq")
         png = out / f"{loop}.png"
         title = f"{loop}: ramp 0-{peak:g}-0 mA at {rate:g} mA/s, DAQ-measured"
-        ramps.plot(table, png, title, measured=True)
+        ch.plot(table, png, title, measured=True)
         summary = ramps.summary(table, measured=True)
         summary["max displacement, LVDT (mm)"] = float(frame["daq.displacement"].max())
         true = true_output(frame, "daq.displacement")  # the end-effector's on the actuator

@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 from fmus.controllers.pi import INVERSE_POWER_RANGE
 from fmus.sma_wire.model import DEFAULTS as WIRE
-
-from ..actuator import (
+from harness.ssp.actuator import (
     THESIS_CURRENT_LIMIT_MA,
     THESIS_MAX_DISPLACEMENT_MM,
     THESIS_MAX_STRAIN_PCT,

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from .check import check_points
-from .execute import run_dask, run_point, run_serial
-from .plot import plot_summary
-from .points import (
+from harness.sweeps.check import check_points
+from harness.sweeps.execute import run_dask, run_point, run_serial
+from harness.sweeps.plot import plot_summary
+from harness.sweeps.points import (
     Point,
     SweepError,
     file_digest,
@@ -26,8 +26,8 @@ from .points import (
     point_key,
     sample_points,
 )
-from .scalars import AGGREGATES, UNITS
-from .store import PointStore
+from harness.sweeps.scalars import AGGREGATES, UNITS
+from harness.sweeps.store import PointStore
 
 __all__ = [
     "AGGREGATES",

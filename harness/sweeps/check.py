@@ -8,12 +8,12 @@ so a sweep may probe the edge of the allowed region."""
 
 from pathlib import Path
 
-from .points import Point, SweepError
+from harness.sweeps.points import Point, SweepError
 
 
 def check_points(ssp: Path, points: list[Point], options: dict) -> None:
-    from ..master import MasterError, Simulation, open_package
-    from ..ssd import SspError
+    from harness.master.algorithm import MasterError, Simulation, open_package
+    from harness.ssp.ssd import SspError
 
     package = open_package(ssp)
     try:

@@ -25,8 +25,8 @@ import zipfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from ..fmi_host import SlaveInstance
-from .points import Point
+from harness.master.fmi_host import SlaveInstance
+from harness.sweeps.points import Point
 
 _LOCK = threading.Lock()  # one point at a time per process, even if a worker has threads
 
@@ -41,7 +41,7 @@ class _Unpacked:
     between points, a process runs any number of points in flat memory. fmi2Reset returns an
     instance to its state after instantiation (FMI 2.0, 4.2.4), and every point sets the
     same parameters (the system's and its swept ones), so a point's result is bit for bit
-    the one of a fresh instance (tests/test_sweep.py checks it)."""
+    the one of a fresh instance (tests/sweeps/test_sweep.py checks it)."""
 
     def __init__(self, ssp: Path | bytes) -> None:
         self.folder = Path(tempfile.mkdtemp(prefix="sma_cosim_sweep_"))
@@ -132,8 +132,8 @@ def _private_tempdir():
 def run_point(ssp, point: Point, options: dict, keep_series: bool, digest=None):
     """Run one point; never raises: a failure becomes a row with status 'failed' and the
     error (the FMU's own message when an FMU refused a value). Returns (row, series)."""
-    from ..master import Simulation, open_package
-    from .scalars import summary_row
+    from harness.master.algorithm import Simulation, open_package
+    from harness.sweeps.scalars import summary_row
 
     started = time.perf_counter()
     row: dict = {"point": point.index, **point.values}

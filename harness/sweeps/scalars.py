@@ -1,4 +1,4 @@
-"""One summary row per run: the step metrics of spec 6 (harness.metrics) folded into a few
+"""One summary row per run: the step metrics of spec 6 (harness.analysis.metrics) folded into a few
 columns, plus the scalars a designer compares points by: peak current, the electrical
 energy into the wire(s), and the largest strain error once each step has had time to settle.
 """
@@ -11,10 +11,9 @@ import numpy as np
 import pandas as pd
 
 from fmus.sma_wire.model import DEFAULTS as WIRE
+from harness.analysis.metrics import loop_metrics, pairs, step_metrics
 
-from ..metrics import loop_metrics, pairs, step_metrics
-
-#: The steady-state window of harness.metrics: the last `tail` of each step, at least 5 s
+#: The steady-state window of harness.analysis.metrics: the last `tail` of each step, at least 5 s
 #: (read from its signature, so both mean the same window).
 _TAIL = inspect.signature(step_metrics).parameters["tail"].default
 _MIN_TAIL_S = 5.0

@@ -1,7 +1,7 @@
 """Where a sweep keeps its results so that nothing is lost and nothing is counted twice.
 
 Each finished point (succeeded or failed) is one small JSON file, `points/<index>.json`,
-written atomically (harness.atomic): a killed sweep leaves only whole files. A rerun reuses
+written atomically (harness.common.atomic): a killed sweep leaves only whole files. A rerun reuses
 a point whose file carries the same key (same SSP bytes, values and options) and runs the
 rest; a file that cannot be read, is no row, or names another point is run again and said
 so, never trusted. The summary is merged from these files at the end, one row per point of
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..atomic import replacing, write_text
+from harness.common.atomic import replacing, write_text
 
 SUMMARY = "summary.parquet"
 

@@ -1,0 +1,1 @@
+"""Speed figures printed by `sma-cosim benchmark` and the sweep benchmarks."""

@@ -1,0 +1,1 @@
+"""`sma-cosim`: argument checks and one module per command group."""

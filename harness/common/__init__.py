@@ -1,0 +1,1 @@
+"""Shared by every layer: atomic writes, numeric bounds, where products live."""

@@ -1,0 +1,1 @@
+"""Regression references: stored FMU outputs and their comparison."""

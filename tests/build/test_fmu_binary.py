@@ -1,0 +1,487 @@
+"""The FMUs' own FMI 2.0 binary (fmus/_binary/fmi2_cpython.c) in the sequences real hosts use:
+several FMUs per process, unload in any order, threads, exit with instances alive, thousands
+of instantiations, other CPython versions, and real FMI statuses with their messages."""
+
+import ctypes
+import glob
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+
+from harness.build import binary as fmu_binary
+from harness.build.fmus import discover
+from harness.common.paths import FMU_SOURCES
+from harness.master.fmi_host import FmuCallError, SlaveInstance
+
+MANY_HOST = Path(__file__).resolve().parents[1] / "c_host" / "fmi2_many_host.c"
+IDENTIFIERS = [src.identifier for src in discover()]
+PYENV = Path.home() / ".pyenv" / "versions"
+
+
+def _pythons() -> dict[str, Path]:
+    """CPython >= 3.11 installations with a shared library: {"3.12": prefix}."""
+    found = {}
+    for prefix in sorted(PYENV.glob("3.*")):
+        parts = prefix.name.split(".")
+        if len(parts) < 2 or not parts[1].isdigit() or int(parts[1]) < 11:
+            continue
+        version = f"3.{parts[1]}"
+        if glob.glob(str(prefix / "lib" / f"libpython{version}.so*")):
+            found[version] = prefix
+    return found
+
+
+def _plain_env(**extra: str) -> dict[str, str]:
+    """`env -i` plus what the test needs: nothing of Python's environment."""
+    return {"PATH": "/usr/bin:/bin", **extra}
+
+
+@pytest.fixture(scope="session")
+def many_host(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("many_host") / "fmi2_many_host"
+    subprocess.run(
+        [
+            *(fmu_binary.compiler(), "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"),
+            *(f"-I{fmu_binary.FMI_HEADERS}", "-o", str(out), str(MANY_HOST), "-ldl", "-pthread"),
+        ],
+        check=True,
+    )
+    needed = subprocess.run(["ldd", str(out)], capture_output=True, text=True).stdout
+    assert "python" not in needed.lower(), needed
+    return out
+
+
+@pytest.fixture(scope="session")
+def unpacked_fmus(fmu_dir, tmp_path_factory) -> list[str]:
+    """`dir:id:guid:output vrs` of every FMU, unpacked once."""
+    root = tmp_path_factory.mktemp("unpacked")
+    specs = []
+    for identifier in IDENTIFIERS:
+        fmu = fmu_dir / f"{identifier}.fmu"
+        md = read_model_description(str(fmu))
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(root / identifier)
+        outputs = [
+            str(v.valueReference)
+            for v in md.modelVariables
+            if v.causality == "output" and v.type == "Real"
+        ]
+        specs.append(f"{root / identifier}:{identifier}:{md.guid}:{','.join(outputs)}")
+    return specs
+
+
+def _phases(done) -> None:
+    assert done.returncode == 0, done.stderr[-3000:]
+    for phase in range(1, 6):
+        assert f"phase {phase} ok" in done.stdout, done.stdout
+
+
+def test_prototypes_are_the_limited_api_of_every_installed_cpython(tmp_path):
+    # The binary declares the stable ABI by hand; compiled against each version's headers
+    # (with Py_LIMITED_API 3.11) a wrong or non-limited prototype fails to compile.
+    includes = {sysconfig.get_paths()["include"]}
+    for version, prefix in _pythons().items():
+        includes |= set(glob.glob(str(prefix / "include" / f"python{version}")))
+    for include in sorted(includes):
+        done = subprocess.run(
+            fmu_binary.compile_command(
+                tmp_path / "check.so",
+                fmu_binary.build_python(),
+                "-DCHECK_AGAINST_PYTHON_H",
+                f"-I{include}",
+            ),
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 0, f"{include}: {done.stderr}"
+
+
+def test_the_binary_links_no_python_and_exports_only_the_fmi_functions(wire_fmu, tmp_path):
+    with zipfile.ZipFile(wire_fmu) as zf:
+        names = set(zf.namelist())
+        binary = tmp_path / "SmaWire.so"
+        binary.write_bytes(zf.read("binaries/linux64/SmaWire.so"))
+    assert {n for n in names if n.startswith("binaries/")} == {"binaries/linux64/SmaWire.so"}
+    needed = subprocess.run(["ldd", str(binary)], capture_output=True, text=True).stdout
+    assert "python" not in needed.lower(), needed
+    symbols = subprocess.run(
+        ["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    exported = {s for s in symbols if s.startswith(("fmi2", "Py", "_Py"))}
+    assert "fmi2DoStep" in exported and "fmi2Instantiate" in exported
+    assert all(s.startswith("fmi2") for s in exported), exported
+
+
+def test_nine_fmus_in_a_c_host_any_unload_order_threads_1000_cycles_and_exit_alive(
+    many_host, unpacked_fmus
+):
+    done = subprocess.run(
+        [str(many_host), "1000", "3", *unpacked_fmus],
+        capture_output=True,
+        text=True,
+        env=_plain_env(),
+        timeout=600,
+    )
+    _phases(done)
+    assert "error" not in done.stderr.lower(), done.stderr
+
+
+def test_nine_fmus_in_a_c_host_under_valgrind_have_no_invalid_access_and_no_leak(
+    many_host, unpacked_fmus
+):
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed")
+    done = subprocess.run(
+        [
+            valgrind,
+            "--error-exitcode=99",
+            "--leak-check=full",
+            "--show-leak-kinds=definite",
+            "--errors-for-leak-kinds=definite",
+            "--num-callers=40",
+            str(many_host),
+            "5",
+            "3",
+            *unpacked_fmus,
+        ],
+        capture_output=True,
+        text=True,
+        env=_plain_env(),
+        timeout=1200,
+    )
+    _phases(done)
+    assert "Invalid read" not in done.stderr and "Invalid write" not in done.stderr, done.stderr
+    # definite leaks whose stack passes through our binary (Python's own allocations at
+    # exit are "still reachable": the interpreter is deliberately never finalised)
+    blocks = done.stderr.split("\n==")
+    ours = [b for b in blocks if "definitely lost" in b and "fmi2" in b]
+    assert not ours, "\n".join(ours)
+
+
+def test_rss_grows_under_1_kb_per_instantiate_free_cycle(many_host, unpacked_fmus):
+    wire = next(spec for spec in unpacked_fmus if ":SmaWire:" in spec)
+    cycles = 10_000
+    done = subprocess.run(
+        [str(many_host), str(cycles), "1", wire],
+        capture_output=True,
+        text=True,
+        env=_plain_env(),
+        timeout=600,
+    )
+    _phases(done)
+    line = next(x for x in done.stdout.splitlines() if x.startswith("rss_kb"))
+    before, after = map(int, line.split()[2:])
+    assert (after - before) / cycles < 1.0, line
+
+
+@pytest.mark.parametrize("version", sorted(_pythons()))
+def test_a_c_host_runs_the_wire_on_any_cpython_3_11_or_newer(
+    version, many_host, unpacked_fmus, tmp_path
+):
+    # the same binary, with $SMA_COSIM_LIBPYTHON naming another CPython's library
+    library = sorted(glob.glob(str(_pythons()[version] / "lib" / f"libpython{version}.so.1*")))
+    wire = next(spec for spec in unpacked_fmus if ":SmaWire:" in spec)
+    done = subprocess.run(
+        [str(many_host), "3", "2", wire],
+        capture_output=True,
+        text=True,
+        env=_plain_env(**{fmu_binary.ENV_VAR: library[0]}),
+        timeout=300,
+    )
+    _phases(done)
+
+
+def _wire_outputs_in_c_host(c_host, unpacked: str, library: str, tmp_path: Path) -> list[str]:
+    """A 100-step heating run of the wire through the single-FMU C host, rows as text."""
+    directory, identifier, guid, _ = unpacked.split(":", 3)
+    md = read_model_description(str(Path(directory) / "modelDescription.xml"))
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    script = tmp_path / f"script_{Path(library).name}.txt"
+    rows = "".join(f"row {400.0 + k}\n" for k in range(100))
+    script.write_text(
+        f"input R {vrs['current']}\noutput {vrs['strain']}\noutput {vrs['resistance']}\n"
+        f"step 0.01\n{rows}"
+    )
+    done = subprocess.run(
+        [str(c_host), directory, identifier, guid, str(script)],
+        capture_output=True,
+        text=True,
+        env=_plain_env(**{fmu_binary.ENV_VAR: library}),
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout.splitlines()
+
+
+def test_the_wire_gives_the_same_outputs_on_every_cpython(c_host, unpacked_fmus, tmp_path):
+    wire = next(spec for spec in unpacked_fmus if ":SmaWire:" in spec)
+    runs = {}
+    for version, prefix in _pythons().items():
+        library = sorted(glob.glob(str(prefix / "lib" / f"libpython{version}.so.1*")))[0]
+        runs[version] = _wire_outputs_in_c_host(c_host, wire, library, tmp_path)
+    assert {"3.11", "3.12", "3.13"} <= set(runs), sorted(runs)
+    first = runs["3.11"]
+    assert len(first) == 100
+    for version, rows in runs.items():
+        assert rows == first, version
+
+
+def test_fmpy_under_another_cpython_runs_the_fmus(fmu_dir):
+    others = {
+        v: p for v, p in _pythons().items() if v != f"{sys.version_info[0]}.{sys.version_info[1]}"
+    }
+    runnable = {}
+    for version, prefix in others.items():
+        python = prefix / "bin" / f"python{version}"
+        check = subprocess.run([str(python), "-c", "import fmpy"], capture_output=True)
+        if check.returncode == 0:
+            runnable[version] = python
+    if not runnable:
+        pytest.skip("no other CPython >= 3.11 here has fmpy installed")
+    for version, python in runnable.items():
+        for identifier in ("SmaWire", "PI"):
+            code = (
+                "import fmpy, sys\n"
+                f"r = fmpy.simulate_fmu({str(fmu_dir / f'{identifier}.fmu')!r}, stop_time=1.0)\n"
+                "print(len(r), r['time'][-1])\n"
+            )
+            done = subprocess.run(
+                [str(python), "-c", code], capture_output=True, text=True, timeout=300
+            )
+            assert done.returncode == 0, f"{version} {identifier}: {done.stderr}"
+            assert float(done.stdout.split()[1]) == pytest.approx(1.0)
+
+
+# --- real FMI statuses ----------------------------------------------------------------------
+
+
+def _raw_instance(fmu: Path, name: str, logging_on: bool):
+    """(dll, component, messages, cleanup): an instance through ctypes with our own logger,
+    so that what reaches a host's logger is exactly what the FMU sent."""
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+
+    md = read_model_description(str(fmu))
+    unzip = extract(str(fmu))
+    dll = ctypes.CDLL(
+        os.path.join(unzip, "binaries", "linux64", f"{md.coSimulation.modelIdentifier}.so")
+    )
+    messages: list[tuple[int, str, str]] = []
+
+    @fmi2CallbackLoggerTYPE
+    def log(_env, _name, status, category, message):
+        messages.append((status, category.decode(), message.decode()))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = log
+    libc = ctypes.CDLL(None)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(("calloc", libc))
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(("free", libc))
+    dll.fmi2Instantiate.restype = ctypes.c_void_p
+    dll.fmi2Instantiate.argtypes = [
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_char_p,
+        ctypes.POINTER(fmi2CallbackFunctions),
+        ctypes.c_int,
+        ctypes.c_int,
+    ]
+    uri = Path(unzip, "resources").as_uri().encode()
+    component = dll.fmi2Instantiate(
+        name.encode(), 1, md.guid.encode(), uri, ctypes.byref(callbacks), 0, int(logging_on)
+    )
+    assert component
+    keep = (log, callbacks)  # alive as long as the instance: the FMU calls the logger
+
+    def cleanup():
+        dll.fmi2FreeInstance(ctypes.c_void_p(component))
+        shutil.rmtree(unzip, ignore_errors=True)
+
+    return md, dll, ctypes.c_void_p(component), messages, cleanup, keep
+
+
+def test_bad_parameter_is_fmi2error_from_exit_initialization_naming_the_variable(wire_fmu):
+    # fmpy raises FMICallException(status 3) on the status alone; the harness adds the
+    # message the FMU logged (fmpy's own logger proxy is process-global, so its default
+    # printing is not reliable in a process with other fmpy hosts)
+    with SlaveInstance(wire_fmu, "bad") as fmu, pytest.raises(FmuCallError) as err:
+        fmu.initialize(length=-1.0)
+    assert err.value.call == "fmi2ExitInitializationMode"
+    assert isinstance(err.value.__cause__, FMICallException)
+    assert err.value.__cause__.status == 3
+    assert "parameter length = -1.0 mm: outside the allowed range (0, inf) mm" in str(err.value)
+
+
+def test_errors_reach_the_hosts_logger_with_debug_logging_off(wire_fmu):
+    md, dll, c, messages, cleanup, _keep = _raw_instance(wire_fmu, "quiet", logging_on=False)
+    try:
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        assert (
+            dll.fmi2SetupExperiment(
+                c, 0, ctypes.c_double(0), ctypes.c_double(0), 0, ctypes.c_double(0)
+            )
+            == 0
+        )
+        assert dll.fmi2EnterInitializationMode(c) == 0
+        refs = (ctypes.c_uint * 1)(vr["length"])
+        assert dll.fmi2SetReal(c, refs, 1, (ctypes.c_double * 1)(-1.0)) == 0
+        assert dll.fmi2ExitInitializationMode(c) == 3
+        errors = [m for m in messages if m[0] == 3]
+        assert errors and "length = -1.0 mm" in errors[0][2], messages
+        assert "outside the allowed range" in errors[0][2]
+        assert errors[0][1] == "logStatusError"
+        # a doStep after the failure: fmi2Error again, with the same reason
+        assert dll.fmi2DoStep(c, ctypes.c_double(0), ctypes.c_double(0.01), 1) == 3
+        assert "length = -1.0 mm" in messages[-1][2]
+    finally:
+        cleanup()
+
+
+def test_debug_logging_and_its_categories_select_the_warnings_sent(fmu_dir):
+    # the electronic load warns when its open-circuit input toggles
+    fmu = fmu_dir / "ElectronicLoad.fmu"
+    md, dll, c, messages, cleanup, _keep = _raw_instance(fmu, "cats", logging_on=False)
+    try:
+        assert {"logStatusWarning", "logStatusError", "logAll"} <= {
+            cat.name for cat in md.logCategories
+        }
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        zero = ctypes.c_double(0.0)
+        assert dll.fmi2SetupExperiment(c, 0, zero, zero, 0, zero) == 0
+        assert dll.fmi2EnterInitializationMode(c) == 0
+        assert dll.fmi2ExitInitializationMode(c) == 0
+        toggle = (ctypes.c_uint * 1)(vr["open_circuit"])
+        t = [0.0]
+
+        def warnings_after_toggle(value: int) -> list:
+            before = len(messages)
+            assert dll.fmi2SetBoolean(c, toggle, 1, (ctypes.c_int * 1)(value)) == 0
+            assert dll.fmi2DoStep(c, ctypes.c_double(t[0]), ctypes.c_double(0.01), 1) == 0
+            t[0] += 0.01
+            return [m for m in messages[before:] if m[0] == 1]
+
+        assert warnings_after_toggle(1) == []  # debug logging off
+        only_errors = (ctypes.c_char_p * 1)(b"logStatusError")
+        assert dll.fmi2SetDebugLogging(c, 1, 1, only_errors) == 0
+        assert warnings_after_toggle(0) == []  # on, but not for warnings
+        only_warnings = (ctypes.c_char_p * 1)(b"logStatusWarning")
+        assert dll.fmi2SetDebugLogging(c, 1, 1, only_warnings) == 0
+        sent = warnings_after_toggle(1)
+        assert len(sent) == 1 and sent[0][1] == "logStatusWarning"
+        assert "open-circuit fault" in sent[0][2]
+        assert dll.fmi2SetDebugLogging(c, 1, 0, None) == 0  # every category
+        assert len(warnings_after_toggle(0)) == 1
+        bogus = (ctypes.c_char_p * 1)(b"logNoSuchCategory")
+        assert dll.fmi2SetDebugLogging(c, 1, 1, bogus) == 3
+        assert "logNoSuchCategory" in messages[-1][2]
+    finally:
+        cleanup()
+
+
+def test_a_python_exception_becomes_fmi2error_with_its_message(fmu_dir):
+    # bytes that are not UTF-8: the binary cannot even make the Python argument, and the
+    # UnicodeDecodeError is reported as the call's error
+    md, dll, c, messages, cleanup, _keep = _raw_instance(
+        fmu_dir / "CommandSource.fmu", "exc", logging_on=False
+    )
+    try:
+        vr = next(v.valueReference for v in md.modelVariables if v.type == "String")
+        refs = (ctypes.c_uint * 1)(vr)
+        assert dll.fmi2SetString(c, refs, 1, (ctypes.c_char_p * 1)(b"\xff\xfe")) == 3
+        status, category, text = messages[-1]
+        assert (status, category) == (3, "logStatusError")
+        assert "fmi2SetString: UnicodeDecodeError: " in text, text
+        zero = ctypes.c_double(0.0)
+        assert dll.fmi2SetupExperiment(c, 0, zero, zero, 0, zero) == 0  # the instance goes on
+    finally:
+        cleanup()
+
+
+def test_wrong_type_and_unknown_value_references_are_fmi2error(wire_fmu):
+    with SlaveInstance(wire_fmu, "vr") as fmu:
+        fmu.initialize()
+        with pytest.raises(FmuCallError, match="no Integer variable with value reference"):
+            fmu._call("fmi2GetInteger", fmu.slave.getInteger, [fmu.vr("length")])
+        with pytest.raises(FmuCallError, match="no Real variable with value reference 9999"):
+            fmu._call("fmi2SetReal", fmu.slave.setReal, [9999], [1.0])
+        assert fmu.get("length") == [100.0]
+
+
+def test_garbage_state_bytes_are_refused_twice_and_the_instance_goes_on(wire_fmu):
+    with SlaveInstance(wire_fmu, "state") as fmu:
+        fmu.initialize()
+        for _ in range(2):
+            with pytest.raises(FmuCallError, match="not a serialised FMU state"):
+                fmu.deserialize(b"not json")
+        with pytest.raises(FmuCallError, match="not a serialised FMU state"):
+            fmu.deserialize(b'["other", {}]')
+        fmu.set(current=500.0)
+        fmu.step(0.0, 0.01)
+        assert fmu.get("strain")[0] >= 0.0
+
+
+def test_a_state_of_another_fmu_is_refused(wire_fmu, fmu_dir):
+    with SlaveInstance(fmu_dir / "PI.fmu", "pi") as pi, SlaveInstance(wire_fmu, "w") as wire:
+        pi.initialize()
+        wire.initialize()
+        data = pi.serialize(pi.get_state())
+        with pytest.raises(FmuCallError, match="not a state of a SmaWire FMU"):
+            wire.deserialize(data)
+
+
+def test_a_state_restores_its_parameters_with_the_physics_built_from_them(wire_fmu):
+    with SlaveInstance(wire_fmu, "a") as a, SlaveInstance(wire_fmu, "b") as b:
+        a.initialize(length=50.0)
+        b.initialize(length=100.0)
+        a.set(current=500.0)
+        for k in range(20):
+            a.step(k * 0.01, 0.01)
+        state = b.deserialize(a.serialize(a.get_state()))
+        b.set_state(state)
+        assert b.get("length") == [50.0]
+        a.step(0.2, 0.01)
+        b.set(current=500.0)
+        b.step(0.2, 0.01)
+        assert b.get("voltage", "strain") == a.get("voltage", "strain")
+
+
+def test_a_python_host_may_exit_with_instances_alive(fmu_dir):
+    code = (
+        "from harness.master.fmi_host import SlaveInstance\n"
+        "alive = []\n"
+        f"for name in {IDENTIFIERS!r}:\n"
+        f"    fmu = SlaveInstance({str(fmu_dir)!r} + '/' + name + '.fmu', name)\n"
+        "    fmu.initialize()\n"
+        "    fmu.step(0.0, 0.01)\n"
+        "    alive.append(fmu)\n"
+        "print('alive', len(alive))\n"
+    )
+    for _ in range(2):
+        done = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == f"alive {len(IDENTIFIERS)}"
+        assert done.stderr == ""
+
+
+def test_the_entry_script_is_standard_library_only_and_shipped_verbatim(wire_fmu):
+    with zipfile.ZipFile(wire_fmu) as zf:
+        assert (
+            zf.read("resources/sma_cosim_entry.py")
+            == (FMU_SOURCES / "_binary" / "entry.py").read_bytes()
+        )

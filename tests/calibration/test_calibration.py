@@ -1,0 +1,131 @@
+"""`sma-cosim calibrate` (harness/calibration): targets, recovery of known parameters from
+step metrics and from a time series, and the resumable cache."""
+
+import pandas as pd
+import pytest
+
+from harness.analysis.metrics import loop_metrics
+from harness.calibration import TargetError, calibrate, parse_parameter
+from harness.calibration.targets import read_metrics
+from harness.master.algorithm import run
+from harness.ssp.catalogue import PARAMETERS
+
+LOOP = "strain_pi_ki55"
+STOP = 60.0  # the 0 -> 1.5 % step and 10 s of the 1.5 -> 2.5 % step
+THERMAL = str(PARAMETERS / "wire_thermal.ssv")
+
+
+@pytest.fixture(scope="module")
+def ssp_of(ssp_dir):
+    return lambda loop: ssp_dir / f"{loop}.ssp"
+
+
+def _truth(ssp_of, values: dict) -> pd.DataFrame:
+    sets = [f"{k}={v!r}" for k, v in values.items()]
+    return run(ssp_of(LOOP), ssv_files=[THERMAL], sets=sets, stop=STOP)
+
+
+def _metric_targets(result: pd.DataFrame, path) -> None:
+    rows = []
+    for k, m in enumerate(loop_metrics(result), start=1):
+        # settling times are left out: "the last time outside the 2 % band" jumps by
+        # seconds when a response creeps along the band's edge (docs/calibration.md)
+        rows += [(LOOP, k, "rise", m.rise_time), (LOOP, k, "overshoot", m.overshoot)]
+    pd.DataFrame(rows, columns=["loop", "step", "metric", "value"]).to_csv(path, index=False)
+
+
+def test_step_metric_targets_recover_a_perturbed_convection_coefficient(ssp_of, tmp_path):
+    truth = 70.0
+    _metric_targets(_truth(ssp_of, {"wire.h_conv": truth}), tmp_path / "targets.csv")
+    result = calibrate(
+        [LOOP],
+        ["wire.h_conv=60:120:95"],
+        metrics=tmp_path / "targets.csv",
+        out=tmp_path / "out",
+        ssv_files=(THERMAL,),
+        stop=STOP,
+        max_evaluations=40,
+        ssp_of=ssp_of,
+        plots=False,
+        log=lambda _m: None,
+    )
+    assert result.values["wire.h_conv"] == pytest.approx(truth, rel=0.05)
+    assert result.cost < result.initial_cost
+    assert (tmp_path / "out" / "calibrated.ssv").is_file()
+    assert "wire.h_conv" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_time_series_target_recovers_a_perturbed_heat_capacity(ssp_of, tmp_path):
+    truth = 600.0
+    result = _truth(ssp_of, {"wire.specific_heat": truth})
+    measured = result.loc[::50, ["time", "wire.strain"]]  # every 0.5 s, as a DAQ export
+    measured.to_csv(tmp_path / "measured.csv", index=False)
+    fitted = calibrate(
+        [LOOP],
+        ["wire.specific_heat=450:840:800"],
+        series=[(LOOP, tmp_path / "measured.csv", 1.0)],
+        out=tmp_path / "out",
+        ssv_files=(THERMAL,),
+        stop=STOP,
+        max_evaluations=40,
+        ssp_of=ssp_of,
+        plots=False,
+        log=lambda _m: None,
+    )
+    assert fitted.values["wire.specific_heat"] == pytest.approx(truth, rel=0.05)
+
+
+def test_a_rerun_reuses_the_finished_evaluations_of_an_interrupted_one(ssp_of, tmp_path):
+    _metric_targets(_truth(ssp_of, {"wire.h_conv": 70.0}), tmp_path / "targets.csv")
+    options = dict(
+        metrics=tmp_path / "targets.csv",
+        out=tmp_path / "out",
+        ssv_files=(THERMAL,),
+        stop=STOP,
+        ssp_of=ssp_of,
+        plots=False,
+        log=lambda _m: None,
+    )
+    # a budget cut short stands for a kill: the same deterministic path, stopped early
+    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=4, **options)
+    cache = tmp_path / "out" / "cache" / LOOP / "points"
+    first = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    assert len(first) >= 2
+    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=40, **options)
+    second = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    assert set(first) <= set(second)
+    assert all(second[name] == mtime for name, mtime in first.items())  # not run again
+    assert len(second) > len(first)
+
+
+def test_bounds_may_not_leave_the_parameters_physical_range():
+    with pytest.raises(TargetError, match="leave the parameter's physical range"):
+        parse_parameter("wire.h_conv=0.5:100", [LOOP])
+    spec = parse_parameter("wire.h_conv=60:120", [LOOP])
+    assert (spec.low, spec.high, spec.initial) == (60.0, 120.0, 85.0)
+    with pytest.raises(TargetError, match="no component"):
+        parse_parameter("mechanism.stroke_loss", [LOOP])
+
+
+def test_table9_targets_name_the_thesis_steps_by_their_commands():
+    from harness.calibration import _steps
+
+    path = PARAMETERS.parents[1] / "harness" / "calibration" / "table9.csv"
+    loops = {"strain_pi_ki55", "strain_pi_ki110", "strain_piff"}
+    targets = read_metrics(path, lambda lp: _steps(lp)[0], only=loops)
+    assert len(targets) == 48  # 3 controllers x 4 steps x 4 metrics
+    assert {t.step for t in targets} == {1, 2, 3, 4}
+    rise = {(t.loop, t.step): t.value for t in targets if t.metric == "rise"}
+    assert rise[("strain_pi_ki55", 4)] == 30.0
+
+
+def test_a_bad_target_row_is_refused_naming_the_line(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("loop,step,metric,value\nstrain_pi_ki55,7 -> 9,rise,3\n")
+    from harness.calibration import _steps
+
+    with pytest.raises(TargetError, match=r"line 2: the loop has no step"):
+        read_metrics(path, lambda lp: _steps(lp)[0])
+    path.write_text("loop,step,metric,value\nstrain_pi_ki55,1,speed,3\n")
+    with pytest.raises(TargetError, match=r"line 2: metric 'speed'"):
+        read_metrics(path, lambda lp: _steps(lp)[0])

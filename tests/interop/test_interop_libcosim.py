@@ -1,0 +1,132 @@
+"""A third-party master runs our SSP files: libcosim (libcosimpy) loads every closed-loop
+catalogue .ssp as it is, runs it to its stop time, and its signals equal our master's.
+
+libcosim's fixed-step algorithm is what our master calls Jacobi: each FMU steps from the
+outputs of the previous communication point, one step of delay on every connection where
+Gauss-Seidel has none. So libcosim is compared with the master's Jacobi run, started from
+the inputs libcosim propagated during initialisation (see harness.interop.libcosim_run), within
+`TOLERANCE` of each signal's range, for every recorded signal: the feedback, the current and
+all the others. Each loop runs in its own process, two at a time: libcosim's 200 s runs take
+seconds, and a crash fails that loop only.
+"""
+
+import json
+import subprocess
+import sys
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from harness.interop.libcosim_run import TOLERANCE, Comparison, LibcosimError, run
+from harness.master.fmi_host import SlaveInstance
+from harness.ssp.catalogue import LOOPS
+
+
+def _closed(system) -> bool:
+    daqs = {c.name for c in system.components if Path(c.source).stem == "Daq"}
+    return any(c.start_element in daqs for c in system.connections)
+
+
+SYSTEMS = {name: loop.build() for name, loop in LOOPS.items()}
+CLOSED = [name for name, system in SYSTEMS.items() if _closed(system)]
+
+
+def _signals(system) -> list[str]:
+    """The feedback (what the DAQ feeds back) and the current of a loop."""
+    fed = [f"{c.start_element}.{c.start_connector}" for c in system.connections]
+    daqs = {c.name for c in system.components if Path(c.source).stem == "Daq"}
+    feedback = sorted({s for s in fed if s.split(".")[0] in daqs})
+    return [*feedback, "load.current", "daq.current"]
+
+
+def _compare_in_a_process(ssp: Path):
+    """harness.interop.libcosim_run's comparison in its own process: a crash fails one loop only."""
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.interop.libcosim_run", "--json", str(ssp)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    if done.returncode != 0:
+        tail = "\n".join(done.stderr.strip().splitlines()[-5:])
+        return AssertionError(f"{ssp.name}: exit status {done.returncode}: {tail}")
+    return Comparison(**json.loads(done.stdout.splitlines()[-1]))
+
+
+@pytest.fixture(scope="module")
+def comparisons(ssp_dir):
+    with ThreadPoolExecutor(max_workers=2) as pool:  # two processes at a time
+        futures = {n: pool.submit(_compare_in_a_process, ssp_dir / f"{n}.ssp") for n in CLOSED}
+        return {name: future.result() for name, future in futures.items()}
+
+
+def test_the_catalogue_has_closed_loops():
+    assert len(CLOSED) >= 11, CLOSED
+
+
+@pytest.mark.parametrize("name", CLOSED)
+def test_libcosim_runs_the_loop_to_its_stop_time_as_our_master_does(comparisons, name):
+    result = comparisons[name]
+    if isinstance(result, Exception):
+        raise result
+    assert result.reached == pytest.approx(SYSTEMS[name].stop_time, abs=1e-9)
+    signals = _signals(SYSTEMS[name])
+    assert set(signals) <= set(result.deviations), signals
+    for column in signals:  # feedback and current first, for a readable failure
+        assert result.deviations[column] <= TOLERANCE, (column, result.deviations[column])
+    column, worst = result.worst()
+    assert worst <= TOLERANCE, (column, worst)
+
+
+def _rewritten(source: Path, target: Path, old: bytes, new: bytes) -> Path:
+    """A copy of the .ssp `source` whose SSD has `old` replaced by `new`."""
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                assert old in data
+                data = data.replace(old, new)
+            dst.writestr(item, data)
+    return target
+
+
+def test_an_fmu_failing_initialisation_is_an_error_naming_it_not_an_abort(ssp_dir, tmp_path):
+    # libcosim itself aborts the process on an fmi2Error from fmi2ExitInitializationMode
+    # (std::terminate from a worker thread): run() initialises each component first
+    bad = _rewritten(
+        ssp_dir / "strain_pi_ki55.ssp",
+        tmp_path / "bad.ssp",
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
+    )
+    with pytest.raises(LibcosimError, match=r"bad\.ssp: component wire: .*mass = -1\.0 kg"):
+        run(bad, stop=1.0)
+
+
+def test_libcosim_errors_name_the_file_and_libcosims_reason(ssp_dir, tmp_path):
+    # the namespace declared on osp:Algorithm, as the SSDs once had it: libcosim reads the
+    # declaration as an algorithm of that name
+    broken = _rewritten(
+        ssp_dir / "strain_pi_ki55.ssp",
+        tmp_path / "broken.ssp",
+        b"<osp:Algorithm>",
+        b'<osp:Algorithm xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">',
+    )
+    with pytest.raises(LibcosimError, match=r"broken\.ssp: libcosim: Unknown algorithm"):
+        run(broken)
+
+
+def test_outputs_read_in_initialisation_mode_are_the_initial_outputs(wire_fmu):
+    # libcosim reads outputs in initialisation mode to set connected inputs; before the
+    # FMUs calculated them there, pythonfmu turned the missing value into -1.0
+    with SlaveInstance(wire_fmu, "w") as fmu:
+        fmu.slave.setupExperiment(startTime=0.0)
+        fmu.slave.enterInitializationMode()
+        fmu.set(current=300.0)
+        during = fmu.get("resistance", "strain", "power")
+        fmu.slave.exitInitializationMode()
+        after = fmu.get("resistance", "strain", "power")
+    assert during == after
+    assert during[2] > 0.0  # P = I^2 R at 300 mA
