@@ -1,5 +1,11 @@
-"""Shared fixtures: the FMUs are built once per test session from the working tree."""
+"""Shared fixtures: the FMUs, the SSPs, the catalogue loops' runs and the quick report are
+made once per test session from the working tree, and shared by the pytest-xdist workers
+(the first worker to need one makes it under a lock; the others read it)."""
 
+import contextlib
+import fcntl
+import hashlib
+import pickle
 import subprocess
 from pathlib import Path
 
@@ -15,9 +21,32 @@ settings.load_profile("deterministic")
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("fmus")
-    build_all(out)
+def shared_dir(tmp_path_factory, worker_id) -> Path:
+    """One folder for the whole run: the session's, or the one all xdist workers' sit in."""
+    base = tmp_path_factory.getbasetemp()
+    return base if worker_id == "master" else base.parent
+
+
+@contextlib.contextmanager
+def _made_once(folder: Path):
+    """Yields True to the one process that must make `folder`, False once it is made."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with open(folder.with_name(folder.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        done = folder.with_name(folder.name + ".done")
+        make = not done.exists()
+        yield make
+        if make:
+            done.touch()
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(shared_dir) -> Path:
+    out = shared_dir / "fmus"
+    with _made_once(out) as make:
+        if make:
+            out.mkdir(exist_ok=True)
+            build_all(out)
     return out
 
 
@@ -27,18 +56,23 @@ def wire_fmu(fmu_dir) -> Path:
 
 
 @pytest.fixture(scope="session")
-def ssp_dir(fmu_dir, tmp_path_factory) -> Path:
+def ssp_dir(fmu_dir, shared_dir) -> Path:
     """Every catalogue loop packed as .ssp from the committed SSDs and fresh FMUs."""
     from harness.ssp.catalogue import pack_all
 
-    out = tmp_path_factory.mktemp("ssp")
-    pack_all(fmu_dir, out)
+    out = shared_dir / "ssp"
+    with _made_once(out) as make:
+        if make:
+            out.mkdir(exist_ok=True)
+            pack_all(fmu_dir, out)
     return out
 
 
 @pytest.fixture(scope="session")
-def loop_results(ssp_dir):
-    """Run each catalogue loop once per session (Gauss-Seidel), memoised by name."""
+def loop_results(ssp_dir, shared_dir):
+    """Each catalogue loop run once per session, memoised by (name, parameter sets,
+    algorithm) in this process and on disk for the other workers. A copy is returned, so a
+    test that changes its table cannot change another's."""
     from harness.master.algorithm import run
 
     cache: dict[tuple, object] = {}
@@ -46,8 +80,14 @@ def loop_results(ssp_dir):
     def get(name: str, *ssv_files: str, algorithm: str | None = None):
         key = (name, ssv_files, algorithm)
         if key not in cache:
-            cache[key] = run(ssp_dir / f"{name}.ssp", ssv_files=ssv_files, algorithm=algorithm)
-        return cache[key]
+            digest = hashlib.sha256(repr(key).encode()).hexdigest()[:16]
+            stored = shared_dir / "loop_results" / f"{name}-{digest}"
+            with _made_once(stored) as make:
+                if make:
+                    table = run(ssp_dir / f"{name}.ssp", ssv_files=ssv_files, algorithm=algorithm)
+                    stored.write_bytes(pickle.dumps(table))
+            cache[key] = pickle.loads(stored.read_bytes())
+        return cache[key].copy(deep=True)
 
     return get
 
@@ -72,11 +112,14 @@ def c_host(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def quick_report(fmu_dir, ssp_dir, tmp_path_factory) -> Path:
-    """`sma-cosim report --quick` built once per session (test_report, test_report_browser)."""
+def quick_report(fmu_dir, ssp_dir, shared_dir) -> Path:
+    """`sma-cosim report --quick` built once per session (test_report, test_report_browser);
+    the tests read it and copy it before they change it."""
     from harness.cli.main import main
 
-    out = tmp_path_factory.mktemp("report")
+    out = shared_dir / "report"
     args = ["report", "--quick", "--out", str(out), "--ssp", str(ssp_dir), "--fmus", str(fmu_dir)]
-    assert main(args) == 0
+    with _made_once(out) as make:
+        if make:
+            assert main(args) == 0
     return out

@@ -106,11 +106,9 @@ def test_140_MPa_gains_settle_under_other_loads(loop_results, loop, variant):
         assert step.steady_state_error < 2.0, (variant, step)
 
 
-def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(ssp_dir):
-    from harness.master.algorithm import run
-
-    gs = run(ssp_dir / "characterisation.ssp")
-    jacobi = run(ssp_dir / "characterisation.ssp", algorithm="jacobi")
+def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(loop_results):
+    gs = loop_results("characterisation")
+    jacobi = loop_results("characterisation", algorithm="jacobi")
     n = len(gs.attrs["order"])  # Jacobi delays each link of the chain by one step
     # plant and load: exactly a delayed copy; DAQ outputs: within 0.5 % of their span, as
     # the same noise and ADC codes fall on slightly delayed inputs (V/I is left out: near

@@ -85,7 +85,10 @@ def test_load_cases_through_the_fmu_shift_and_narrow_the_loop(wire_fmu):
 
 
 def test_bias_spring_through_the_fmu_limits_strain_at_800_mA(wire_fmu):
-    result = ch.run_ramp(wire_fmu, BIAS_SPRING, peak_mA=800.0, step=0.5)
+    # 50 ms sub-steps instead of the default 1 ms: on this quasi-static ramp (0.22 mA/s) the
+    # peak strain agrees to 1e-10 %, at a 25th of the cost (test_wire_model runs the default)
+    spring = {**BIAS_SPRING, "max_substep": 0.05}
+    result = ch.run_ramp(wire_fmu, spring, peak_mA=800.0, step=0.5)
     assert result["strain"].max() == pytest.approx(2.6, abs=0.15)
 
 

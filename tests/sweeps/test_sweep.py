@@ -322,9 +322,7 @@ def _captured_axes(monkeypatch):
     return figures
 
 
-def test_the_heat_map_marks_unsettled_points_so_they_do_not_read_as_the_best(
-    monkeypatch, tmp_path
-):
+def test_the_heat_map_marks_unsettled_points_so_they_do_not_read_as_the_best(monkeypatch, tmp_path):
     import pandas as pd
 
     from harness.sweeps import plot_summary
