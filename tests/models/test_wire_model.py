@@ -108,8 +108,20 @@ def test_transformation_currents_rise_with_stress_and_the_loop_narrows():
         assert 2.9 <= top <= 3.0
 
 
+def test_spring_sub_steps_of_50_ms_follow_a_slow_ramp_as_the_default_1_ms_do():
+    """What lets the 800 mA spring ramps below run at 50 ms sub-steps."""
+    currents = np.linspace(350.0, 650.0, 301)  # 1 mA/s through the transformation
+    fine = run(SmaWire(BIAS_SPRING), currents, 1.0)
+    coarse = run(SmaWire({**BIAS_SPRING, "max_substep": 0.05}), currents, 1.0)
+    assert np.ptp(fine["strain"]) > 1.0  # the wire really transformed
+    # 0.003 % strain apart at most, on the first second's jump from rest to 350 mA; 1e-6 %
+    # once the current moves slowly
+    assert np.max(np.abs(fine["strain"] - coarse["strain"])) < 0.005
+    assert np.max(np.abs(fine["strain"][10:] - coarse["strain"][10:])) < 1e-4
+
+
 def test_bias_spring_limits_the_strain_to_the_thesis_value_at_800_mA():
-    wire = SmaWire(BIAS_SPRING)
+    wire = SmaWire({**BIAS_SPRING, "max_substep": 0.05})
     out = run(wire, np.linspace(0.0, 800.0, 1601), 1.0)
     assert out["strain"].max() == pytest.approx(2.6, abs=0.15)
     # the spring loads the wire harder as it contracts: 7.5 N at 3 % of 100 mm
