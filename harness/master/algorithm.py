@@ -398,8 +398,12 @@ class Simulation:
         inputs = [c.name for c in comp.connectors if c.kind == "input" and c.type == "Real"]
         outputs = [c.name for c in comp.connectors if c.kind == "output" and c.type == "Real"]
         unit = _Unit(comp.name, instance, inputs, outputs)
-        unit.input_vrs = (c_uint * len(inputs))(*[instance.vr(n) for n in inputs])
-        unit.output_vrs = (c_uint * len(outputs))(*[instance.vr(n) for n in outputs])
+        try:  # the instance is not in `units` yet: nothing else would free it
+            unit.input_vrs = (c_uint * len(inputs))(*[instance.vr(n) for n in inputs])
+            unit.output_vrs = (c_uint * len(outputs))(*[instance.vr(n) for n in outputs])
+        except BaseException:
+            instance.close()
+            raise
         # fmpy's wrappers raise on a bad status before the FMU's message can be read: the
         # stepping loop calls the library's functions (argument types set by fmpy) directly
         dll = instance.slave.dll
