@@ -398,6 +398,7 @@ def make_parser() -> argparse.ArgumentParser:
     __import__("harness.cli.narma", fromlist=["add_parser"]).add_parser(sub)  # issue 6
     __import__("harness.cli.calibrate", fromlist=["add_parser"]).add_parser(sub)  # issue 17
     __import__("harness.cli.interop", fromlist=["add_parser"]).add_parser(sub)  # issue 15
+    __import__("harness.cli.figures", fromlist=["add_parser"]).add_parser(sub)  # issue 18
     return parser
 
 
