@@ -1,16 +1,10 @@
-"""The README stays true: its interface tables are the code's, its commands are CI's."""
+"""The README's test command is CI's (the FMU variable tables are checked on the guide's
+pages: tests/docs/test_tables.py)."""
 
 from pathlib import Path
 
-from harness.docs import all_tables
-
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-
-
-def test_readme_variable_tables_match_the_declarations():
-    for identifier, table in all_tables().items():
-        assert table in README, f"README table of {identifier} is stale: python3 -m harness.docs"
 
 
 def test_ci_runs_the_readme_test_command():
