@@ -37,9 +37,7 @@ def catalogue_table() -> str:
     lines = ["| loop | what | stop (s) | step (s) |", "|---|---|---|---|"]
     for name, loop in LOOPS.items():
         system = loop.build()
-        lines.append(
-            f"| `{name}` | {loop.summary} | {system.stop_time:g} | {system.step_size:g} |"
-        )
+        lines.append(f"| `{name}` | {loop.summary} | {system.stop_time:g} | {system.step_size:g} |")
     return "\n".join(lines)
 
 

@@ -32,11 +32,12 @@ total = sum(range(4))
 ```
 """
 
+# kind: (text of GOOD, what breaks it)
 BROKEN = {
-    "wrong output": ("$ echo \"strain 2.6775 %\"\nstrain 2.6775 %", "strain 2.6775 %", "strain 2.69 %"),
-    "failing command": ("test \"$(python3 -c 'print(6 * 7)')\" = 42", "= 42", "= 43"),
-    "python error": ("total = sum(range(4))", "sum(range(4))", "sum(range(4)) / 0"),
-    "doctest mismatch": (">>> total\n6", ">>> total\n6", ">>> total\n7"),
+    "wrong output": ("strain 2.6775 % after", "strain 2.69 % after"),
+    "failing command": ("= 42", "= 43"),
+    "python error": ("sum(range(4))", "sum(range(4)) / 0"),
+    "doctest mismatch": (">>> total\n6", ">>> total\n7"),
 }
 
 
@@ -56,7 +57,7 @@ def test_a_correct_page_passes(tmp_path):
 
 @pytest.mark.parametrize("kind", BROKEN)
 def test_a_broken_example_fails(tmp_path, kind):
-    block, old, new = BROKEN[kind]
+    old, new = BROKEN[kind]
     assert old in GOOD
     broken = GOOD.replace(old, new, 1)
     line = broken[: broken.index(new)].count("\n") + 1
@@ -70,7 +71,9 @@ def test_a_broken_example_fails(tmp_path, kind):
 
 def test_numbers_match_within_the_stated_tolerance():
     assert line_matches("worst by 0.1931 at t = 50.6 s", "worst by 0.19312 at t = 50.6 s", 1e-3, 0)
-    assert not line_matches("worst by 0.1931 at t = 50.6 s", "worst by 0.1951 at t = 50.6 s", 1e-3, 0)
+    assert not line_matches(
+        "worst by 0.1931 at t = 50.6 s", "worst by 0.1951 at t = 50.6 s", 1e-3, 0
+    )
     assert line_matches("wall 1.66 s", "wall   2.10 s", 0.5, 0)
     assert line_matches("strain_pi_ki55 ... s", "strain_pi_ki55 took 3.2 s", 1e-3, 0)
     assert not line_matches("strain_pi_ki55", "strain_pi_ki56", 1e-3, 0)
