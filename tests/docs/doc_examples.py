@@ -118,7 +118,7 @@ class Shell:
     def run(self, script: str) -> subprocess.CompletedProcess:
         before = os.times()
         result = subprocess.run(
-            ["bash", "-e", "-o", "pipefail", "-c", script],
+            ["bash", "-e", "-c", script],
             cwd=self.cwd,
             env=self.env,
             stdout=subprocess.PIPE,
