@@ -3,7 +3,8 @@
 Three kinds of fenced block are examples:
 
 - ```` ```console ````: lines starting with `$ ` are commands (a trailing `\\` continues one
-  on the next line); the lines after a command, up to the next `$ `, are its expected output
+  on the next line, a here-document `<<'EOF'` up to its `EOF`); the lines after a command,
+  up to the next `$ `, are its expected output
   (stdout and stderr together, as a terminal shows them). Numbers are compared within
   `rtol` (default 1e-3) and `atol` (default 0), which the fence may set:
   ```` ```console rtol=0.05 ````. `...` alone on a line stands for any number of lines,
@@ -43,7 +44,7 @@ DEFAULT_RTOL = 1e-3
 COMMAND_TIMEOUT = 600  # s: a hung example fails instead of hanging the suite
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-_NUMBER_RE = re.compile(_NUMBER)
+_HEREDOC = re.compile(r"<<-?\s*'?(\w+)'?")
 
 
 # -- output comparison ---------------------------------------------------------------------
@@ -189,6 +190,11 @@ def parse_console(source: str, options: dict[str, str]) -> ConsoleBlock:
         while command[-1].endswith("\\") and i + 1 < len(lines):
             i += 1
             command.append(lines[i])
+        heredoc = _HEREDOC.search(command[-1])
+        if heredoc:  # the here-document's lines, up to its delimiter, belong to the command
+            while i + 1 < len(lines) and command[-1] != heredoc.group(1):
+                i += 1
+                command.append(lines[i])
         commands.append(("\n".join(command), []))
         i += 1
     if not commands:
@@ -296,7 +302,10 @@ def run_page(page: Path, shell: Shell, sybil: Sybil | None = None) -> PageRun:
             except SybilFailure as failure:
                 outcome.failures.append(str(failure))
             except Exception as error:  # a Python example's own exception is its failure
-                outcome.failures.append(f"{page.name}, line {example.line}: {error!r}")
+                outcome.failures.append(
+                    f"Example at {page}, line {example.line}, column {example.column} "
+                    f"raised {error!r}"
+                )
     finally:
         os.chdir(here)
     outcome.wall_s = time.perf_counter() - start_wall

@@ -16,6 +16,10 @@ $ printf 'a\\nb\\nc\\nd\\n'
 a
 ...
 d
+$ python3 - <<'END'
+print(6 * 7)
+END
+42
 ```
 
 ```bash
@@ -36,6 +40,7 @@ total = sum(range(4))
 BROKEN = {
     "wrong output": ("strain 2.6775 % after", "strain 2.69 % after"),
     "failing command": ("= 42", "= 43"),
+    "wrong here-document output": ("print(6 * 7)", "print(6 * 8)"),
     "python error": ("sum(range(4))", "sum(range(4)) / 0"),
     "doctest mismatch": (">>> total\n6", ">>> total\n7"),
 }
@@ -60,13 +65,14 @@ def test_a_broken_example_fails(tmp_path, kind):
     old, new = BROKEN[kind]
     assert old in GOOD
     broken = GOOD.replace(old, new, 1)
-    line = broken[: broken.index(new)].count("\n") + 1
+    before = broken[: broken.index(new)].splitlines()
+    fence = max(n for n, text in enumerate(before, 1) if text.startswith("```"))
     outcome = _run(tmp_path, broken)
     assert outcome.failures, f"{kind}: the broken example passed"
-    # the first failure is the broken block (the fence opens on the line before it)
-    assert f"line {line - 1}" in outcome.failures[0] or f"line {line}" in outcome.failures[0], (
-        outcome.failures[0]
-    )
+    # the first failure names the block that holds the change (its fence's line) or, for
+    # a doctest, the changed line itself
+    changed = len(before) + 1
+    assert any(f"line {n}," in outcome.failures[0] for n in (fence, changed)), outcome.failures[0]
 
 
 def test_numbers_match_within_the_stated_tolerance():
