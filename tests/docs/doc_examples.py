@@ -317,7 +317,7 @@ def skip_directives(page: Path) -> list[tuple[int, str]]:
     """(line, reason) of every `<!-- skip: next "..." -->` on a page."""
     found = []
     for number, line in enumerate(page.read_text().splitlines(), 1):
-        match = re.search(r"<!--\s*skip:\s*(\w+)\s*(.*?)\s*-->", line)
+        match = re.match(r"\s*<!--\s*skip:\s*(\w+)\s*(.*?)\s*-->", line)  # as Sybil reads it
         if match:
             found.append((number, match.group(2).strip("\"'")))
     return found

@@ -5,7 +5,7 @@ import subprocess
 import pytest
 from doc_examples import PAGES, ROOT, make_workspace, run_page, skip_directives
 
-MAX_SKIPS = 8
+MAX_SKIPS = 7
 
 
 def _status() -> str:
