@@ -8,14 +8,21 @@ from doc_examples import PAGES, ROOT, make_workspace, run_page, skip_directives
 MAX_SKIPS = 7
 
 
-def _status() -> str:
-    return subprocess.run(
-        ["git", "status", "--porcelain", "--untracked-files=all"],
+# caches that Python and the tools keep in the tree whoever runs them
+_CACHES = ("__pycache__/", ".pytest_cache/", ".ruff_cache/", ".hypothesis/")
+
+
+def _status() -> list[str]:
+    """Changed, untracked and ignored files of the repository (so `results/` or `dist/`
+    written by an example would show too), less the caches."""
+    lines = subprocess.run(
+        ["git", "status", "--porcelain", "--ignored", "--untracked-files=all"],
         cwd=ROOT,
         capture_output=True,
         text=True,
         check=True,
-    ).stdout
+    ).stdout.splitlines()
+    return [line for line in lines if not any(cache in line for cache in _CACHES)]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=[p.relative_to(ROOT).as_posix() for p in PAGES])
