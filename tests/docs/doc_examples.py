@@ -40,6 +40,28 @@ from sybil.parsers.markdown.lexers import FencedCodeBlockLexer
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# The pages in three test files of about equal cost (pytest-xdist gives each file to one
+# worker: `--dist loadfile`); a test checks that every page is in exactly one group.
+PAGE_GROUPS = {
+    "start": [
+        "README.md",
+        "docs/index.md",
+        "docs/fmus.md",
+        "docs/bench.md",
+        "docs/model.md",
+        "docs/report.md",
+        "docs/references.md",
+    ],
+    "loops": ["docs/controllers.md", "docs/loops.md", "docs/sweeps.md", "docs/actuator.md"],
+    "tools": [
+        "docs/interop.md",
+        "docs/calibration.md",
+        "docs/guarantees.md",
+        "docs/development.md",
+    ],
+}
+# caches that Python and the tools keep in the tree whoever runs them
+_CACHES = ("__pycache__/", ".pytest_cache/", ".ruff_cache/", ".hypothesis/")
 DEFAULT_RTOL = 1e-3
 COMMAND_TIMEOUT = 600  # s: a hung example fails instead of hanging the suite
 
@@ -321,3 +343,35 @@ def skip_directives(page: Path) -> list[tuple[int, str]]:
         if match:
             found.append((number, match.group(2).strip("\"'")))
     return found
+
+
+def repository_status() -> list[str]:
+    """Changed, untracked and ignored files of the repository (so `results/` or `dist/`
+    written by an example would show too), less the caches."""
+    lines = subprocess.run(
+        ["git", "status", "--porcelain", "--ignored", "--untracked-files=all"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()
+    return [line for line in lines if not any(cache in line for cache in _CACHES)]
+
+
+def check_page(page: Path, sybil: Sybil, dist: Path, tmp_path: Path) -> None:
+    """Run a page's examples in a scratch project; fail naming every broken example, or
+    if the repository changed. The README starts from nothing, as a new user does (its
+    `sma-cosim build` makes dist/); the other pages get a copy of the session's `dist/`."""
+    shell = make_workspace(tmp_path, None if page.name == "README.md" else dist)
+    before = repository_status()
+    outcome = run_page(page, shell, sybil)
+    print(
+        f"{page.name}: {outcome.examples} examples, {len(outcome.skipped)} skipped, "
+        f"CPU {outcome.cpu_s:.1f} s, wall {outcome.wall_s:.1f} s"
+    )
+    assert not outcome.failures, "\n\n".join(outcome.failures)
+    assert repository_status() == before, "an example wrote into the repository"
+
+
+def group_pages(group: str) -> list[Path]:
+    return [ROOT / name for name in PAGE_GROUPS[group]]

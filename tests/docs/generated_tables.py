@@ -12,12 +12,8 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
-try:  # after the harness regrouping
-    from harness.build.variable_tables import all_tables
-    from harness.ssp.catalogue import LOOPS
-except ImportError:
-    from harness.catalogue import LOOPS
-    from harness.docs import all_tables
+from harness.build.variable_tables import all_tables  # noqa: E402 (after the path)
+from harness.ssp.catalogue import LOOPS  # noqa: E402
 
 # which guide page shows each FMU's variable table
 VARIABLE_TABLE_PAGES = {
