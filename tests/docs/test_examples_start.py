@@ -1,5 +1,5 @@
-"""The examples of the README and the FMU, bench, model, report and reference pages
-run and print what their pages show."""
+"""The examples of the README and the FMU, bench, model, report, reference and guarantees
+pages run and print what their pages show."""
 
 import pytest
 from doc_examples import ROOT, check_page, group_pages

@@ -1,4 +1,4 @@
-"""The examples of the other-tools, calibration, guarantees and development pages
+"""The examples of the other-tools, calibration and development pages
 run and print what their pages show."""
 
 import pytest
