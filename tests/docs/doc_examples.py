@@ -51,12 +51,12 @@ PAGE_GROUPS = {
         "docs/model.md",
         "docs/report.md",
         "docs/references.md",
+        "docs/guarantees.md",
     ],
     "loops": ["docs/controllers.md", "docs/loops.md", "docs/sweeps.md", "docs/actuator.md"],
     "tools": [
         "docs/interop.md",
         "docs/calibration.md",
-        "docs/guarantees.md",
         "docs/development.md",
     ],
 }
