@@ -137,7 +137,7 @@ VARIABLES = (
         "thermal",
         "1",
         "true: physical heat balance in degC (calibrated wire); false: the thesis's "
-        "current-driven model (spec 2.2)",
+        "current-driven model",
     ),
     _t("density", "g/cm3", "Density (thermal model)"),
     _t("specific_heat", "J/(kg.K)", "Specific heat (thermal model)"),

@@ -87,7 +87,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "design-actuator",
-        help="design an SMA actuator the thesis's way (spec 8) and write its SSP",
+        help="design an SMA actuator the thesis's way and write its SSP",
     )
     p.add_argument("--load-N", type=float, required=True, help="load force (N)")
     p.add_argument("--stroke-mm", type=float, required=True, help="required stroke (mm)")
@@ -108,7 +108,7 @@ def add_parser(sub) -> None:
     p.set_defaults(func=cmd_design_actuator)
 
     p = sub.add_parser(
-        "bode", help="the sine experiment of spec 2.4 over frequencies: magnitude, phase, PNG"
+        "bode", help="the thesis's sine experiment over frequencies: magnitude, phase, PNG"
     )
     p.add_argument("--frequencies", type=float, nargs="+", metavar="HZ", help="(default 10)")
     p.add_argument("--cycles", type=int, default=3, help="periods per frequency (last judged)")

@@ -302,7 +302,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", help="record only these connectors (comma-separated)")
     p.add_argument("--out", help="write the results as CSV (+ a JSON of the metadata)")
     p.add_argument("--plot", help="write a PNG of command, response and current")
-    p.add_argument("--metrics", action="store_true", help="print per-step metrics (spec 6)")
+    p.add_argument(
+        "--metrics",
+        action="store_true",
+        help="print per-step metrics (ss err, overshoot, rise95, settle2)",
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
@@ -363,7 +367,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "design-pi",
-        help="PI gains by Butterworth pole placement on the static-gain plant (thesis spec 5)",
+        help="PI gains by Butterworth pole placement on the static-gain plant (the thesis's way)",
     )
     p.add_argument(
         "--feedback",
@@ -388,7 +392,7 @@ def make_parser() -> argparse.ArgumentParser:
         "--load",
         choices=["90", "140", "210", "spring", "actuator"],
         default="140",
-        help="load the plant is characterised under (default 140 MPa; actuator: spec 8)",
+        help="load the plant is characterised under (default 140 MPa; actuator: two wires)",
     )
     p.add_argument("--fmu", help="wire FMU (default dist/fmus/SmaWire.fmu, built if missing)")
     p.add_argument("--out", default="ssp/parameters", help="folder of the parameter sets")

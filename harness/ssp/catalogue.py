@@ -299,7 +299,8 @@ _add(
 )
 _add(
     "bode_wire",
-    "Open loop, wire alone: current 305 + 305 sin(2 pi f t) mA (spec 2.4, `sma-cosim bode`)",
+    "Open loop, wire alone: current 305 + 305 sin(2 pi f t) mA (the thesis's Bode "
+    "experiment, `sma-cosim bode`)",
     lambda: System(
         "bode_wire",
         LOOPS["bode_wire"].summary,
