@@ -39,7 +39,9 @@ def test_every_parameter_set_is_schema_valid():
         ssv.validate(path)
 
 
-@pytest.mark.parametrize("name", list(LOOPS))
+# last loop first: tests/regression/test_reference.py walks the catalogue from the first, so
+# two xdist workers share the runs (tests/conftest.py) instead of waiting for each other
+@pytest.mark.parametrize("name", list(reversed(LOOPS)))
 def test_every_loop_runs_to_its_stop_time(loop_results, name):
     result = loop_results(name)
     assert result["time"].iloc[-1] == pytest.approx(result.attrs["stop"])
