@@ -129,3 +129,89 @@ def test_a_bad_target_row_is_refused_naming_the_line(tmp_path):
     path.write_text("loop,step,metric,value\nstrain_pi_ki55,1,speed,3\n")
     with pytest.raises(TargetError, match=r"line 2: metric 'speed'"):
         read_metrics(path, lambda lp: _steps(lp)[0])
+
+
+# --- the shipped parameter sets on Table 9 (docs/calibration.md) ------------------------
+
+HYPOTHESIS = PARAMETERS / "bench_hypothesis.ssv"
+PHYSICAL = PARAMETERS / "bench_physical.ssv"
+
+
+@pytest.fixture(scope="module")
+def hypothesis_runs(ssp_of):
+    """The three Table 9 loops, 250 s each, under bench_hypothesis.ssv: run once."""
+    from harness.calibration.references import run_loops
+
+    return run_loops(ssp_of)
+
+
+def _verdict(runs):
+    from harness.calibration import acceptance
+
+    return acceptance.judge({loop: loop_metrics(result) for loop, result in runs.items()})
+
+
+def test_hypothesis_set_meets_the_factor_2_overshoot_and_steady_state_lines(hypothesis_runs):
+    lines = _verdict(hypothesis_runs).lines
+    for line in ("within a factor 2", "overshoot within 10 points", "steady-state error <= 2 %"):
+        have, need, met = lines[line]
+        assert met, f"{line}: {have} / {need}"
+
+
+#: docs/calibration.md: 13 of the 24 times within +-30 % (15 needed), and why not more
+DOCUMENTED_WITHIN_30 = 13
+
+
+def test_hypothesis_set_reaches_the_documented_count_within_30_percent(hypothesis_runs):
+    have, need, met = _verdict(hypothesis_runs).lines["within +-30 %"]
+    assert (have, met) == (DOCUMENTED_WITHIN_30, False), (
+        f"{have} / {need} within +-30 %: update docs/calibration.md (and this number)"
+    )
+
+
+def test_hypothesis_runs_reproduce_their_committed_references(hypothesis_runs):
+    from harness.calibration.references import failures
+
+    bad = failures(hypothesis_runs)
+    assert not bad, "\n".join(bad)
+
+
+def test_physical_calibration_does_not_reach_the_factor_2_line(ssp_of):
+    """The contradiction docs/calibration.md states: within the physical ranges, most rise
+    and settling times after the first step are several times too fast."""
+    from harness.calibration.references import run_loops
+
+    verdict = _verdict(run_loops(ssp_of, ssv_file=PHYSICAL))
+    have, need, met = verdict.lines["within a factor 2"]
+    assert not met and have < need
+
+
+def test_hypothesis_set_keeps_the_measured_characterisation():
+    from harness import ssv
+    from harness.calibration import acceptance
+
+    numbers = acceptance.characterise(ssv.read(HYPOTHESIS))
+    assert all(acceptance.characterisation_holds(numbers).values()), numbers
+    # the spring case as the thesis's model has it (2.667 %, 24.79 Ohm/m at 800 mA)
+    assert numbers["spring: max strain (%)"] == pytest.approx(2.667, abs=0.01)
+
+
+def test_a_set_is_applied_to_a_loop_as_the_parameters_the_loop_has():
+    from harness import ssv
+    from harness.calibration.tables import applicable
+
+    values = ssv.read(HYPOTHESIS)
+    kept, dropped = applicable(values, "strain_narma")
+    assert dropped == ["controller.error_scale"]
+    assert kept["wire.thermal"] is True
+    kept, dropped = applicable(values, "strain_pi_ki55")
+    assert not dropped and kept == values
+
+
+def test_generated_tables_replace_only_their_part_of_the_doc(tmp_path):
+    from harness.calibration.tables import BEGIN, END, write_doc
+
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"intro\n\n{BEGIN}\nold\n{END}\n\nafter\n")
+    write_doc(doc, f"{BEGIN}\nnew\n{END}\n")
+    assert doc.read_text() == f"intro\n\n{BEGIN}\nnew\n{END}\n\nafter\n"
