@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..metrics import StepMetrics, loop_metrics
+from harness.analysis.metrics import StepMetrics, loop_metrics
 
 TABLE9 = Path(__file__).with_name("table9.csv")
 PI_LOOPS = ("strain_pi_ki55", "strain_pi_ki110", "strain_piff")
@@ -39,8 +39,8 @@ METRIC_OF = {  # table9.csv metric -> StepMetrics attribute
 
 def measured(loops: Iterable[str] = PI_LOOPS) -> dict[tuple[str, int], dict[str, float]]:
     """(loop, 1-based step) -> {metric: measured value} of Table 9."""
-    from . import _steps
-    from .targets import read_metrics
+    from harness.calibration import _steps
+    from harness.calibration.targets import read_metrics
 
     wanted = set(loops)
     out: dict[tuple[str, int], dict[str, float]] = {}
@@ -53,7 +53,7 @@ def simulate(
     ssp_of, ssv_files: Iterable[str | Path] = (), loops: Iterable[str] = PI_LOOPS, stop=STOP
 ) -> dict[str, list[StepMetrics]]:
     """The step metrics of each loop run once with the parameter sets applied."""
-    from ..master import run
+    from harness.master.algorithm import run
 
     files = [str(f) for f in ssv_files]
     return {loop: loop_metrics(run(ssp_of(loop), ssv_files=files, stop=stop)) for loop in loops}
@@ -193,8 +193,7 @@ def ramp(params: dict, peak: float = 610.0, rate: float = 0.22, dt: float = 1.0)
 def characterise(values: dict) -> dict[str, float]:
     """The characterisation numbers at 140 MPa and the spring case of a parameter set."""
     from fmus.sma_wire.model import BIAS_SPRING
-
-    from ..characterisation import summary
+    from harness.analysis.characterisation import summary
 
     params = {**wire_parameters(values), "max_substep": RAMP_SUBSTEP}
     numbers = summary(ramp(params))

@@ -19,10 +19,12 @@ import time
 from pathlib import Path
 
 from fmus.controllers.narma import WEIGHTS_DIR, weights_name
-
-from .. import atomic, ssv
-from ..catalogue import PARAMETERS, _declarations, open_loop, run_system
-from ..narma import data, pipeline
+from harness.common import atomic
+from harness.master.system import run_system
+from harness.narma import data, pipeline
+from harness.ssp import ssv
+from harness.ssp.catalogue import PARAMETERS, open_loop
+from harness.ssp.components import declarations as _declarations
 
 FEEDBACK = "strain"
 
@@ -98,7 +100,7 @@ def retrain(
 
 def write_narma_set(set_name: str) -> Path:
     """`<set>_narma.ssv`: the set's plant and bench for a strain NARMA-L2 loop + weights."""
-    from .tables import applicable
+    from harness.calibration.tables import applicable
 
     values, _ = applicable(ssv.read(PARAMETERS / f"{set_name}.ssv"), "strain_narma")
     values["controller.weights"] = weights_for(set_name)

@@ -13,9 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .. import reference
-from ..catalogue import PARAMETERS
-from .acceptance import PI_LOOPS, STOP
+from harness.calibration.acceptance import PI_LOOPS, STOP
+from harness.references import regression as reference
+from harness.ssp.catalogue import PARAMETERS
 
 SET = PARAMETERS / "bench_hypothesis.ssv"
 FOLDER = Path(__file__).resolve().parents[2] / "tests" / "references" / SET.stem
@@ -23,7 +23,7 @@ FOLDER = Path(__file__).resolve().parents[2] / "tests" / "references" / SET.stem
 
 def run_loops(ssp_of, loops=PI_LOOPS, ssv_file: Path = SET, stop: float = STOP) -> dict:
     """loop -> the recorded table of one run with the set applied."""
-    from ..master import run
+    from harness.master.algorithm import run
 
     return {loop: run(ssp_of(loop), ssv_files=[str(ssv_file)], stop=stop) for loop in loops}
 
@@ -49,9 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python3 -m harness.calibration.references")
     parser.add_argument("action", choices=("create", "check"))
     args = parser.parse_args(argv)
-    from ..cli import _ssp_path
+    from harness.ssp.workspace import ssp_path
 
-    results = run_loops(_ssp_path)
+    results = run_loops(ssp_path)
     if args.action == "create":
         for path in create(results):
             print(f"wrote {path}")

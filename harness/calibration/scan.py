@@ -17,10 +17,10 @@ import argparse
 import itertools
 from pathlib import Path
 
-from . import _steps, parse_parameter
-from .acceptance import PI_LOOPS, STOP, TABLE9, judge_values
-from .fit import Evaluator
-from .targets import MetricTarget, read_metrics
+from harness.calibration import _steps, parse_parameter
+from harness.calibration.acceptance import PI_LOOPS, STOP, TABLE9, judge_values
+from harness.calibration.fit import Evaluator
+from harness.calibration.targets import MetricTarget, read_metrics
 
 
 def _pairs(texts: list[str]) -> dict[str, list[float]]:
@@ -48,9 +48,9 @@ def scan(
             if not spec.table[0] <= v <= spec.table[1]:
                 raise ValueError(f"{name}={v} leaves its physical range {spec.table}")
     if ssp_of is None:
-        from ..cli import _ssp_path
+        from harness.ssp.workspace import ssp_path
 
-        ssp_of = _ssp_path
+        ssp_of = ssp_path
     steps = {loop: _steps(loop) for loop in loops}
     targets = read_metrics(TABLE9, lambda lp: steps[lp][0], only=set(loops))
     evaluator = Evaluator(
