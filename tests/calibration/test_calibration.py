@@ -187,8 +187,8 @@ def test_physical_calibration_does_not_reach_the_factor_2_line(ssp_of):
 
 
 def test_hypothesis_set_keeps_the_measured_characterisation():
-    from harness.ssp import ssv
     from harness.calibration import acceptance
+    from harness.ssp import ssv
 
     numbers = acceptance.characterise(ssv.read(HYPOTHESIS))
     assert all(acceptance.characterisation_holds(numbers).values()), numbers
@@ -197,8 +197,8 @@ def test_hypothesis_set_keeps_the_measured_characterisation():
 
 
 def test_a_set_is_applied_to_a_loop_as_the_parameters_the_loop_has():
-    from harness.ssp import ssv
     from harness.calibration.tables import applicable
+    from harness.ssp import ssv
 
     values = ssv.read(HYPOTHESIS)
     kept, dropped = applicable(values, "strain_narma")
@@ -215,3 +215,17 @@ def test_generated_tables_replace_only_their_part_of_the_doc(tmp_path):
     doc.write_text(f"intro\n\n{BEGIN}\nold\n{END}\n\nafter\n")
     write_doc(doc, f"{BEGIN}\nnew\n{END}\n")
     assert doc.read_text() == f"intro\n\n{BEGIN}\nnew\n{END}\n\nafter\n"
+
+
+def test_narma_set_is_the_hypothesis_bench_with_weights_retrained_on_it():
+    from fmus.controllers.narma import load_weights
+    from harness.calibration.narma_retrain import weights_for
+    from harness.calibration.tables import applicable
+    from harness.ssp import ssv
+
+    narma = ssv.read(PARAMETERS / "bench_hypothesis_narma.ssv")
+    weights = narma.pop("controller.weights")
+    assert narma == applicable(ssv.read(HYPOTHESIS), "strain_narma")[0]
+    assert weights == weights_for("bench_hypothesis")
+    trained = load_weights(weights, "strain")  # a strain weight file the FMU resolves
+    assert trained.feedback == "strain"
