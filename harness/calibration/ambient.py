@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from harness.common.atomic import save_figure
 from harness.master.system import run_system
 from harness.ssp.catalogue import LOOPS, PARAMETERS, driven_inputs_only
 from harness.ssp.components import component
@@ -91,9 +92,7 @@ def plot(cases: list[AmbientCase], png: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     top.set_title("Strain PI Ki 55 on the thermal wire: a warmer ambient needs less current")
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
+    save_figure(fig, png, dpi=100)
 
 
 def currents(cases: list[AmbientCase]) -> np.ndarray:
