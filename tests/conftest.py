@@ -20,6 +20,34 @@ settings.register_profile("deterministic", derandomize=True, database=None)
 settings.load_profile("deterministic")
 
 
+def pytest_collection_modifyitems(items):
+    """pytest-xdist (`--dist loadgroup`) spreads tests one by one over its workers, except
+    that a module with a module- or class-scoped fixture stays on one worker, so its
+    fixture (a libcosim run of every loop, a Dask cluster, ...) is made once."""
+    for item in items:
+        module = item.getparent(pytest.Module)
+        if module is not None and _has_shared_fixture(module):
+            item.add_marker(pytest.mark.xdist_group(module.nodeid))
+
+
+def _has_shared_fixture(module) -> bool:
+    known = getattr(module, "_sma_shared_fixture", None)
+    if known is None:
+        try:  # pytest's fixture registry is not public API: if it moves, keep modules whole
+            manager = module.session._fixturemanager
+            scopes = {
+                d.scope
+                for name in manager._arg2fixturedefs
+                for d in manager.getfixturedefs(name, module) or ()
+                if d.baseid == module.nodeid
+            }
+            known = bool(scopes & {"module", "class"})
+        except Exception:
+            known = True
+        module._sma_shared_fixture = known
+    return known
+
+
 @pytest.fixture(scope="session")
 def shared_dir(tmp_path_factory, worker_id) -> Path:
     """One folder for the whole run: the session's, or the one all xdist workers' sit in."""

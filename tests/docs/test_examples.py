@@ -4,7 +4,10 @@ each a visible skip with its reason."""
 import pytest
 from doc_examples import PAGE_GROUPS, PAGES, ROOT, skip_directives
 
-MAX_SKIPS = 7
+#: the set-up commands, the quick report (run by a session fixture), NARMA-L2 training,
+#: regenerating every reference, and the calibration page's five recipes of its shipped
+#: sets (5-12 minutes each): a new skip has to be argued for here
+MAX_SKIPS = 9
 SKIPS = [(page, line, reason) for page in PAGES for line, reason in skip_directives(page)]
 
 
