@@ -99,6 +99,25 @@ def run_ramp(
     return result
 
 
+def model_ramp(
+    params: dict, peak: float = PEAK_MA, rate: float = RAMP_RATE_MA_PER_S, dt: float = 1.0
+) -> np.ndarray:
+    """The characterisation triangle 0 -> peak -> 0 mA on the wire model itself (the
+    quasi-static ramp needs neither bench nor co-simulation; 1 s steps)."""
+    from fmus.sma_wire.model import SmaWire
+
+    wire = SmaWire(params)
+    t_peak = peak / rate
+    n = round(2 * t_peak / dt)
+    names = ("time", "current", "strain", "resistance", "power")
+    rows = np.zeros(n + 1, dtype=[(k, float) for k in names])
+    for k in range(n + 1):
+        current = peak - abs(k * dt - t_peak) * rate
+        out = wire.step({"current": current}, dt if k else 0.0)
+        rows[k] = (k * dt, current, out["strain"], out["resistance"], out["power"])
+    return rows
+
+
 @dataclass(frozen=True)
 class Branches:
     """Index masks of the heating (current rising) and cooling parts of a ramp result."""

@@ -171,33 +171,14 @@ def wire_parameters(values: dict) -> dict:
     return {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith("wire.")}
 
 
-def ramp(params: dict, peak: float = 610.0, rate: float = 0.22, dt: float = 1.0):
-    """The characterisation triangle 0 -> peak -> 0 mA on the wire model itself (the
-    quasi-static ramp needs neither bench nor co-simulation; 1 s steps)."""
-    import numpy as np
-
-    from fmus.sma_wire.model import SmaWire
-
-    wire = SmaWire(params)
-    t_peak = peak / rate
-    n = round(2 * t_peak / dt)
-    names = ("time", "current", "strain", "resistance", "power")
-    rows = np.zeros(n + 1, dtype=[(k, float) for k in names])
-    for k in range(n + 1):
-        current = peak - abs(k * dt - t_peak) * rate
-        out = wire.step({"current": current}, dt if k else 0.0)
-        rows[k] = (k * dt, current, out["strain"], out["resistance"], out["power"])
-    return rows
-
-
 def characterise(values: dict) -> dict[str, float]:
     """The characterisation numbers at 140 MPa and the spring case of a parameter set."""
     from fmus.sma_wire.model import BIAS_SPRING
-    from harness.analysis.characterisation import summary
+    from harness.analysis.characterisation import model_ramp, summary
 
     params = {**wire_parameters(values), "max_substep": RAMP_SUBSTEP}
-    numbers = summary(ramp(params))
-    spring = ramp({**params, **BIAS_SPRING}, peak=SPRING_CURRENT)
+    numbers = summary(model_ramp(params))
+    spring = model_ramp({**params, **BIAS_SPRING}, peak=SPRING_CURRENT)
     numbers["spring: max strain (%)"] = float(spring["strain"].max())
     numbers["spring: min resistance (Ohm/m)"] = float(spring["resistance"].min())
     return numbers

@@ -4,13 +4,12 @@ expected direction, and sub-stepping is bounded."""
 
 import math
 
-import numpy as np
 import pytest
 
 from fmus._runtime import ModelError
 from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, SmaWire
 from fmus.sma_wire.slave import VARIABLES
-from harness.analysis.characterisation import summary
+from harness.analysis.characterisation import model_ramp, summary
 from harness.ssp import ssv
 from harness.ssp.catalogue import PARAMETERS
 
@@ -18,21 +17,8 @@ from harness.ssp.catalogue import PARAMETERS
 THERMAL = {k.split(".", 1)[1]: v for k, v in ssv.read(PARAMETERS / "wire_thermal.ssv").items()}
 
 
-def _ramp(params: dict, peak: float = 610.0, rate: float = 0.22, dt: float = 1.0) -> np.ndarray:
-    wire = SmaWire(params)
-    t_peak = peak / rate
-    n = round(2 * t_peak / dt)
-    names = ("time", "current", "strain", "resistance", "power")
-    rows = np.zeros(n + 1, dtype=[(k, float) for k in names])
-    for k in range(n + 1):
-        current = peak - abs(k * dt - t_peak) * rate
-        out = wire.step({"current": current}, dt if k else 0.0)
-        rows[k] = (k * dt, current, out["strain"], out["resistance"], out["power"])
-    return rows
-
-
 def test_thermal_wire_keeps_the_measured_characterisation_at_140_MPa():
-    numbers = summary(_ramp(THERMAL))
+    numbers = summary(model_ramp(THERMAL))
     assert numbers["max strain (%)"] == pytest.approx(2.95, abs=0.05)
     assert numbers["half-strain current, heating (mA)"] == pytest.approx(425.0, abs=10.0)
     assert numbers["half-strain current, cooling (mA)"] == pytest.approx(350.0, abs=10.0)
