@@ -14,19 +14,11 @@ from harness.analysis import characterisation as ch
 
 
 def summary(result: np.ndarray, measured: bool) -> dict[str, float]:
-    """The characterisation numbers the thesis quotes; resistance over I >= VALID_MIN_MA;
-    `measured`: the table is the DAQ's reading (no resistance at 0 mA)."""
-    b = ch.Branches.of(result)
-    ok = ch.valid(result)
-    resistance = result["resistance"][ok]
-    out = {
-        "max strain (%)": float(result["strain"].max()),
-        "half-strain current, heating (mA)": ch.current_at_fraction(result, b.heating, 0.5),
-        "half-strain current, cooling (mA)": ch.current_at_fraction(result, b.cooling, 0.5),
-        "max resistance (Ohm/m)": float(resistance.max()),
-        "min resistance (Ohm/m)": float(resistance.min()),
-        "max power (W/m)": float(result["power"].max()),
-    }
+    """The characterisation numbers the thesis quotes (`characterisation.summary`), over
+    I >= VALID_MIN_MA; `measured`: the table is the DAQ's reading (no resistance at 0 mA,
+    where only the model has one)."""
+    out = ch.summary(result[ch.valid(result)])
+    del out["resistance at 0 mA (Ohm/m)"]  # of the subset: at VALID_MIN_MA, not at 0 mA
     if not measured:
         out["resistance at 0 mA (Ohm/m)"] = float(result["resistance"][0])
     return out
