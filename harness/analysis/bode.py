@@ -20,6 +20,9 @@ part has shrunk as the strain's has (-28 dB) below the in-phase part, so the swi
 0.1 Ohm/m and peaks with the current (0 deg): the jump between 1 and 2 Hz is this change of
 the dominant part, not a measuring artefact. `phase_jumps` finds such points; the plot
 marks and labels them.
+
+The strain's -3 dB frequency is interpolated on log-frequency between the two frequencies
+that bracket it.
 """
 
 import itertools
