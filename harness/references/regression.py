@@ -334,9 +334,7 @@ def plot_failures(
         ax.plot(result["time"], result[v.signal], color="tab:blue", lw=0.8, label="run")
         ax.plot(t_ref, y_ref, "k.", ms=2.5, label="reference")
         ax.plot(t_ref[outside], y_ref[outside], "rx", ms=5, label="outside the band")
-        unit = result.attrs.get("units", {}).get(v.signal) or reference.info.get("units", {}).get(
-            v.signal
-        )
+        unit = result.attrs.get("units", {}).get(v.signal)  # the master records them
         ax.set_ylabel(f"{v.signal} ({unit})" if unit else f"{v.signal} (no unit)")
         ax.set_title(
             f"{reference.name}: {v.signal}, {v.outside} of {v.samples} reference samples outside"
