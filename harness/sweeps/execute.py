@@ -15,6 +15,7 @@ import atexit
 import contextlib
 import io
 import logging
+import math
 import os
 import shutil
 import tempfile
@@ -212,6 +213,7 @@ def run_dask(
                 point = next(p for p in points if p.index == index)
                 row = {"point": index, **point.values, "status": "failed"}
                 row["error"] = f"worker: {type(exc).__name__}: {' '.join(str(exc).split())}"
+                row["wall_s"] = math.nan  # the point never ran
                 done(row, None)
             else:
                 done(*future.result())

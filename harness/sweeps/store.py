@@ -76,6 +76,8 @@ class PointStore:
         summary.parquet (and summary.csv on request)."""
         rows = sorted(rows, key=lambda r: r["point"])
         frame = pd.DataFrame(rows)
+        if "wall_s" not in frame.columns:  # no point reached a worker that could run it
+            frame["wall_s"] = math.nan
         ok_first = sorted(rows, key=lambda r: r.get("status") != "ok")  # stable: point order
         order = list(dict.fromkeys(k for r in ok_first for k in r))
         rest = [c for c in order if c not in columns and c not in ("key", "wall_s")]

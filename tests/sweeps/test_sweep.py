@@ -345,3 +345,16 @@ def test_the_heat_map_marks_unsettled_points_so_they_do_not_read_as_the_best(mon
     plot_summary(summary.iloc[:2], ["controller.Ki"], "max_overshoot", tmp_path / "l.png")
     legend = [t.get_text() for t in figures[-1].axes[0].get_legend().get_texts()]
     assert any(text.startswith("unsettled") for text in legend)
+
+
+def test_a_summary_of_points_no_worker_could_run_lists_them_as_failed(tmp_path):
+    from harness.sweeps.store import PointStore
+
+    rows = [  # the rows run_dask records when a worker cannot run a point at all
+        {"point": i, "controller.Ki": ki, "status": "failed", "error": "worker: ImportError: x"}
+        for i, ki in enumerate((40.0, 70.0))
+    ]
+    summary = PointStore(tmp_path).summary(rows, ["point", "controller.Ki", "status", "error"])
+    assert list(summary["status"]) == ["failed", "failed"]
+    assert summary["wall_s"].isna().all()
+    assert (tmp_path / "summary.parquet").is_file()

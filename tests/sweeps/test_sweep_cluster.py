@@ -9,12 +9,14 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from harness.sweeps import grid_points, parse_grid, run_sweep
 
+ROOT = Path(__file__).resolve().parents[2]
 LOOP = "strain_pi_ki55"
 GRID = ["controller.Kp=250,350", "controller.Ki=40,70"]
 STOP = 4.0
@@ -62,8 +64,10 @@ def test_a_separately_started_scheduler_and_two_workers_give_the_same_rows(
     command = [sys.executable, "-m", "dask"]  # the CLI of this interpreter's dask
     scheduler_file = tmp_path / "scheduler.json"
     started = []
-    common = {
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    common = {  # the workers run the code under test, whatever copy is installed
         "cwd": tmp_path,
+        "env": {**os.environ, "PYTHONPATH": path},
         "start_new_session": True,
         "stdout": subprocess.DEVNULL,
         "stderr": subprocess.DEVNULL,
