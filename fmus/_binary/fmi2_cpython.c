@@ -23,6 +23,13 @@
  *   know gets one thread state that lives with the interpreter, so later calls only take
  *   and drop the GIL (creating and destroying a thread state per call costs more than the
  *   call itself).
+ * - Real inputs and outputs also live in a buffer the Python slave owns and shares
+ *   (`real_buffer`, read through the buffer protocol): fmi2SetReal of inputs, and
+ *   fmi2GetReal once the slave has armed the buffer (slot 0 = 1.0: initialised, outputs
+ *   current), copy doubles without the GIL or a Python call. The binary holds a buffer view
+ *   (released at fmi2FreeInstance), so the memory lives as long as either side uses it.
+ *   Anything else (other variables, parameters, initialisation mode, a value reference that
+ *   is not a Real input or output) takes the Python path, which checks and logs.
  * - Every Python exception becomes fmi2Error (fmi2Fatal only if the instance cannot be made)
  *   with the exception's type and message logged. Error and fatal messages always reach the
  *   host's logger; the others only with debug logging on (fmi2SetDebugLogging, categories).
@@ -67,6 +74,31 @@ typedef struct _ts PyThreadState;
 typedef ssize_t Py_ssize_t;
 typedef int PyGILState_STATE;
 #endif
+/* Py_buffer as the limited API (3.11+) lays it out; checked against Python.h in test builds */
+struct sma_py_buffer {
+    void *buf;
+    PyObject *obj;
+    Py_ssize_t len;
+    Py_ssize_t itemsize;
+    int readonly;
+    int ndim;
+    char *format;
+    Py_ssize_t *shape;
+    Py_ssize_t *strides;
+    Py_ssize_t *suboffsets;
+    void *internal;
+};
+#ifdef CHECK_AGAINST_PYTHON_H
+_Static_assert(sizeof(struct sma_py_buffer) == sizeof(Py_buffer), "Py_buffer size differs");
+_Static_assert(__builtin_offsetof(struct sma_py_buffer, buf) == __builtin_offsetof(Py_buffer, buf),
+               "Py_buffer.buf differs");
+_Static_assert(__builtin_offsetof(struct sma_py_buffer, len) == __builtin_offsetof(Py_buffer, len),
+               "Py_buffer.len differs");
+_Static_assert(PyBUF_WRITABLE == 1, "PyBUF_WRITABLE differs");
+#else
+typedef struct sma_py_buffer Py_buffer;
+#endif
+#define PY_BUF_WRITABLE 1 /* PyBUF_WRITABLE */
 #define PY_FILE_INPUT_VALUE 257 /* Py_file_input */
 #ifdef CHECK_AGAINST_PYTHON_H
 _Static_assert(PY_FILE_INPUT_VALUE == Py_file_input, "Py_file_input differs");
@@ -114,7 +146,9 @@ _Static_assert(PY_FILE_INPUT_VALUE == Py_file_input, "Py_file_input differs");
     X(PyObject *, PyDict_GetItemString, (PyObject *, const char *))                        \
     X(PyObject *, PyEval_GetBuiltins, (void))                                              \
     X(PyObject *, Py_CompileString, (const char *, const char *, int))                     \
-    X(PyObject *, PyEval_EvalCode, (PyObject *, PyObject *, PyObject *))
+    X(PyObject *, PyEval_EvalCode, (PyObject *, PyObject *, PyObject *))                   \
+    X(int, PyObject_GetBuffer, (PyObject *, Py_buffer *, int))                             \
+    X(void, PyBuffer_Release, (Py_buffer *))
 
 #ifdef CHECK_AGAINST_PYTHON_H
 PY_API(PY_CHECK)
@@ -260,7 +294,14 @@ typedef struct {
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment environment;
     char *name;
+    Py_buffer view; /* of the slave's real_buffer, while `reals` is set */
+    double *reals;  /* view.buf: [0] armed flag, then the Real inputs' and outputs' values */
+    size_t n_reals;
+    int *slots;     /* per value reference: slot of a Real input, -slot of an output, or 0 */
+    size_t n_slots;
 } Instance;
+
+#define ARMED 0 /* reals[ARMED] == 1.0: every output in the buffer is current */
 
 /* Send one message to the host, '%' doubled: FMI loggers take the message as a format. */
 static void send(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, const char *name,
@@ -442,8 +483,45 @@ static void free_instance(Instance *in)
 {
     if (in == NULL)
         return;
+    free(in->slots);
     free(in->name);
     free(in);
+}
+
+/* Share the slave's Real buffer (with the GIL held). Without it (an attribute missing or
+ * malformed) every call takes the Python path: slower, equally correct. */
+static void attach_reals(Instance *in)
+{
+    PyObject *buffer = py.PyObject_GetAttrString(in->slave, "real_buffer");
+    PyObject *slots = buffer ? py.PyObject_GetAttrString(in->slave, "real_slots") : NULL;
+    char *bytes = NULL;
+    Py_ssize_t size = 0;
+    if (slots != NULL && py.PyBytes_AsStringAndSize(slots, &bytes, &size) == 0 &&
+        size % (Py_ssize_t)sizeof(int) == 0 &&
+        py.PyObject_GetBuffer(buffer, &in->view, PY_BUF_WRITABLE) == 0) {
+        size_t n_reals = (size_t)in->view.len / sizeof(double);
+        size_t n_slots = (size_t)size / sizeof(int);
+        int *copy = malloc(size > 0 ? (size_t)size : 1);
+        int fits = copy != NULL && n_reals > 0 && in->view.len % (Py_ssize_t)sizeof(double) == 0;
+        if (copy != NULL)
+            memcpy(copy, bytes, (size_t)size);
+        for (size_t i = 0; fits && i < n_slots; i++)
+            fits = copy[i] > -(int)n_reals && copy[i] < (int)n_reals;
+        if (fits) {
+            in->reals = in->view.buf;
+            in->n_reals = n_reals;
+            in->slots = copy;
+            in->n_slots = n_slots;
+        } else {
+            free(copy);
+            py.PyBuffer_Release(&in->view);
+        }
+    }
+    py.PyErr_Clear();
+    if (slots)
+        py.Py_DecRef(slots);
+    if (buffer)
+        py.Py_DecRef(buffer);
 }
 
 /* Run resources/sma_cosim_entry.py and call its instantiate(): a new reference, or NULL with
@@ -566,6 +644,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(resources);
         return NULL;
     }
+    attach_reals(in);
     drain(in);
     py.PyGILState_Release(gil);
     free(resources);
@@ -585,6 +664,9 @@ void fmi2FreeInstance(fmi2Component c)
         else
             py.Py_DecRef(r);
         drain(in);
+        if (in->reals != NULL)
+            py.PyBuffer_Release(&in->view);
+        in->reals = NULL;
         py.Py_DecRef(in->log_queue);
         py.Py_DecRef(in->slave);
         if (in->strings)
@@ -800,11 +882,57 @@ static fmi2Status set(Instance *in, const char *call, enum kind kind,
         LEAVE(set(in, #fmi_name, kind, vr, n, v));                                         \
     }
 
-GETTER(fmi2GetReal, fmi2Real, REAL)
+/* The shared buffer, if this call may use it (the interpreter must still own its memory). */
+static Instance *with_reals(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                            const void *values)
+{
+    Instance *in = (Instance *)c;
+    if (in == NULL || in->reals == NULL || n == 0 || vr == NULL || values == NULL ||
+        !python_ready || !py.Py_IsInitialized())
+        return NULL;
+    return in;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{
+    Instance *shared = with_reals(c, vr, n, v);
+    if (shared != NULL && shared->reals[ARMED] == 1.0) {
+        size_t i = 0;
+        while (i < n && vr[i] < shared->n_slots && shared->slots[vr[i]] != 0)
+            i++;
+        if (i == n) {
+            for (i = 0; i < n; i++) {
+                int slot = shared->slots[vr[i]];
+                v[i] = shared->reals[slot > 0 ? slot : -slot];
+            }
+            return fmi2OK;
+        }
+    }
+    ENTER("fmi2GetReal");
+    LEAVE(get(in, "fmi2GetReal", REAL, vr, n, v));
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real v[])
+{
+    Instance *shared = with_reals(c, vr, n, v);
+    if (shared != NULL) {
+        size_t i = 0;
+        while (i < n && vr[i] < shared->n_slots && shared->slots[vr[i]] > 0)
+            i++;
+        if (i == n) { /* inputs only: stored as given, checked by the slave at fmi2DoStep */
+            for (i = 0; i < n; i++)
+                shared->reals[shared->slots[vr[i]]] = v[i];
+            return fmi2OK;
+        }
+    }
+    ENTER("fmi2SetReal");
+    LEAVE(set(in, "fmi2SetReal", REAL, vr, n, v));
+}
+
 GETTER(fmi2GetInteger, fmi2Integer, INTEGER)
 GETTER(fmi2GetBoolean, fmi2Boolean, BOOLEAN)
 GETTER(fmi2GetString, fmi2String, STRING)
-SETTER(fmi2SetReal, fmi2Real, REAL)
 SETTER(fmi2SetInteger, fmi2Integer, INTEGER)
 SETTER(fmi2SetBoolean, fmi2Boolean, BOOLEAN)
 SETTER(fmi2SetString, fmi2String, STRING)

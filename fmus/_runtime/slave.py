@@ -25,6 +25,7 @@ pythonfmu's `Fmi2Slave` supplies the variable registration and the model descrip
 
 import json
 import math
+from array import array
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -55,6 +56,7 @@ _CATEGORY_OF = {
     FATAL: "logStatusFatal",
 }
 STATE_FORMAT = "sma-cosim-fmu-state/1"  # first field of every serialised state
+ARMED = 0  # slot of the Real buffer that is 1.0 while every output in it is current
 
 #: What every FMU needs at run time, stated in its model description.
 REQUIREMENTS = (
@@ -109,7 +111,55 @@ class ModelSlave(Fmi2Slave):
             (v, v.min, v.max) if v.type in ("Real", "Integer") else (v, None, None)
             for v in self._inputs
         )
+        self._share_reals()
         self._instantiated()
+
+    def _share_reals(self) -> None:
+        """The Real inputs and outputs also live in `real_buffer`, which the binary reads
+        and writes directly (fmi2_cpython.c): setting inputs and getting values then needs
+        no call into Python. The buffer is the truth for the inputs (`_pull` copies them
+        into `_values` before they are read); the outputs are written to both."""
+        shared = [
+            (vr, v)
+            for vr, v in sorted(self._by_vr.items())
+            if v.type == "Real" and v.causality in ("input", "output")
+        ]
+        slot = {v.name: i + 1 for i, (_vr, v) in enumerate(shared)}  # slot 0 is ARMED
+        codes = [0] * (max(self._by_vr, default=-1) + 1)
+        for vr, v in shared:
+            codes[vr] = slot[v.name] if v.causality == "input" else -slot[v.name]
+        self.real_buffer = bytearray(8 * (len(shared) + 1))
+        self.real_slots = array("i", codes).tobytes()
+        self._reals = memoryview(self.real_buffer).cast("d")
+        self._input_slots = tuple(
+            (v.name, slot[v.name]) for _vr, v in shared if v.causality == "input"
+        )
+        self._output_slots = tuple(
+            (v.name, slot[v.name]) for _vr, v in shared if v.causality == "output"
+        )
+        self._slot_of_input = dict(self._input_slots)
+
+    def _pull(self) -> None:
+        """Bring the inputs the binary may have set in the buffer into `_values`."""
+        values, reals = self._values, self._reals
+        for name, slot in self._input_slots:
+            values[name] = reals[slot]
+
+    def _push(self, armed: bool) -> None:
+        """Write every shared value from `_values` into the buffer (None as 0.0)."""
+        values, reals = self._values, self._reals
+        for name, slot in (*self._input_slots, *self._output_slots):
+            value = values[name]
+            reals[slot] = 0.0 if value is None else value
+        reals[ARMED] = 1.0 if armed else 0.0
+
+    def _publish(self, outputs: dict[str, Any]) -> None:
+        """New outputs: into `_values` and the buffer, which the binary may now serve."""
+        self._values.update(outputs)
+        reals = self._reals
+        for name, slot in self._output_slots:
+            reals[slot] = outputs[name]
+        reals[ARMED] = 1.0
 
     def _instantiated(self) -> None:
         """The state right after fmi2Instantiate (and fmi2Reset): start values, no model."""
@@ -117,6 +167,7 @@ class ModelSlave(Fmi2Slave):
         self._failure: str | None = None  # latched initialisation error
         self._values: dict[str, Any] = {v.name: v.start for v in self.variables}
         self._last_successful_time = 0.0
+        self._push(armed=False)
 
     # --- variable plumbing -------------------------------------------------------------
 
@@ -136,6 +187,7 @@ class ModelSlave(Fmi2Slave):
 
     def _get(self, kind: str, vrs) -> list | None:
         """The values, or None after logging why not (the binary returns fmi2Error)."""
+        self._pull()
         values = []
         initial = None
         for vr in vrs:
@@ -190,10 +242,14 @@ class ModelSlave(Fmi2Slave):
             )
             return False
         try:
-            self._values[var.name] = var.coerce(value)
+            coerced = var.coerce(value)
         except (TypeError, ValueError, OverflowError):
             self._error(f"{var.name}: {value!r} is not a {var.type} value; refused")
             return False
+        self._values[var.name] = coerced
+        slot = self._slot_of_input.get(var.name)
+        if slot is not None:
+            self._reals[slot] = coerced
         return True
 
     def log(self, msg: str, status: Fmi2Status | int = OK, category: str | None = None, debug=None):
@@ -281,8 +337,10 @@ class ModelSlave(Fmi2Slave):
 
     def fmi2_free_instance(self) -> None:
         self._model = None
+        self._reals[ARMED] = 0.0
 
     def fmi2_get_real(self, vrs):
+        self._pull()
         values = self._values
         try:
             out = [values[self._real_names[vr]] for vr in vrs]
@@ -302,9 +360,10 @@ class ModelSlave(Fmi2Slave):
     def fmi2_set_real(self, vrs, values) -> int:
         inputs = self._real_inputs
         if len(vrs) == len(values) and all(vr in inputs for vr in vrs):
-            store = self._values
+            store, reals, slots = self._values, self._reals, self._slot_of_input
             for vr, value in zip(vrs, values, strict=True):
-                store[inputs[vr]] = value  # a float from the binary; checked at doStep
+                name = inputs[vr]
+                store[name] = reals[slots[name]] = value  # a float; checked at doStep
             return OK
         return self._put("Real", vrs, values)
 
@@ -330,6 +389,7 @@ class ModelSlave(Fmi2Slave):
 
     def _initialise(self) -> str | None:
         """Build the model from the parameters; the reason it cannot be built, or None."""
+        self._pull()
         problems = [
             describe_failure(var, self._values[var.name], reason)
             for var in (*self._parameters, *self._inputs)
@@ -347,10 +407,11 @@ class ModelSlave(Fmi2Slave):
         if bad is not None:
             return f"initial output {bad} = {outputs[bad]!r} is not finite"
         self._model = model
-        self._values.update(outputs)
+        self._publish(outputs)
         return None
 
     def _input_values(self) -> dict[str, Any]:
+        self._pull()
         return {v.name: self._values[v.name] for v in self._inputs}
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -390,7 +451,7 @@ class ModelSlave(Fmi2Slave):
                 f"output {bad} would be {outputs[bad]!r}"
             )
             return False
-        self._values.update(outputs)
+        self._publish(outputs)
         return True
 
     # --- FMU state: every variable value plus the model's complete internal state --------
@@ -399,6 +460,7 @@ class ModelSlave(Fmi2Slave):
         return self.model_class.__name__
 
     def fmi2_get_fmu_state(self) -> dict[str, Any]:
+        self._pull()
         return {
             "fmu": self._state_kind(),
             "values": dict(self._values),
@@ -419,6 +481,7 @@ class ModelSlave(Fmi2Slave):
         self._model = model
         self._failure = state["failure"]
         self._last_successful_time = state["time"]
+        self._push(armed=model is not None and self._failure is None)
         return OK
 
     def _checked_state(self, state: Any) -> tuple[dict[str, Any], Model | None]:

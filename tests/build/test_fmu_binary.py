@@ -485,3 +485,23 @@ def test_the_entry_script_is_standard_library_only_and_shipped_verbatim(wire_fmu
             zf.read("resources/sma_cosim_entry.py")
             == (FMU_SOURCES / "_binary" / "entry.py").read_bytes()
         )
+
+
+def test_values_the_binary_keeps_for_python_are_never_stale(wire_fmu):
+    # Real inputs and outputs are copied by the binary without calling Python (a buffer
+    # the slave shares); what a host reads must still be the slave's present values
+    with SlaveInstance(wire_fmu, "shared") as fmu:
+        fmu.set(current=300.0)  # before initialisation: the model starts from it
+        fmu.initialize()
+        volts = 300e-3 * fmu.get("resistance")[0] * 0.1
+        assert fmu.get("current", "voltage") == pytest.approx([300.0, volts], rel=1e-12)
+        early = fmu.get_state()
+        fmu.set(current=500.0)
+        for k in range(50):
+            fmu.step(k * 0.01, 0.01)
+        assert fmu.get("current", "length") == [500.0, 100.0]  # mixed: through Python
+        assert fmu.get("strain")[0] > 0.0
+        fmu.set_state(early)  # the restored values, at once
+        assert fmu.get("current", "voltage", "strain") == pytest.approx([300.0, volts, 0.0])
+        fmu.reset()  # start values, and outputs calculated from them, not the last step's
+        assert fmu.get("current", "voltage", "strain") == [0.0, 0.0, 0.0]
