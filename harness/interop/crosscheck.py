@@ -3,10 +3,9 @@
 Each tool runs in its own process (its FMU instances and Python modules stay there, and a
 crash costs one column, not the check), two at a time. Tools that read parameter bindings
 get the catalogue's .ssp; the others get the `sma-cosim export` copy. Each run is compared
-with harness.master.algorithm's Jacobi run of the loop, the algorithm all of these tools step with;
-when a tool reports what it propagated during initialisation (libcosim and ecos the
-inputs, the container the outputs at t = 0), our run starts from those inputs, as
-libcosim_run does. The deviation of a loop is the largest, over
+with harness.master.algorithm's Jacobi run of the loop, the algorithm all of these tools step
+with; our master initialises as libcosim and ecos do (connected inputs from their sources'
+initial outputs until none changes). The deviation of a loop is the largest, over
 the SSD's Real outputs, of max |tool - ours| / span of ours, at the communication points
 after the start both recorded; a tool that cannot run a loop gets the reason instead.
 """
@@ -58,9 +57,9 @@ def deviation(theirs: pd.DataFrame, ours: pd.DataFrame, step: float, columns) ->
     distance of theirs outside ours' range over the neighbouring communication points, the
     reference checks' one-step time tolerance) at the points after the start both tables
     have. The outputs at the start are left out: they are what each master's
-    initialisation computed (ours: from the start values; libcosim and ecos: after
-    propagating outputs into inputs until they settle; the container: one pass in its
-    order), not a result of the loop."""
+    initialisation computed (ours, libcosim's and ecos's: after propagating outputs into
+    inputs until they settle; the container's: one pass in its order), not a result of
+    the loop."""
     k_ours = np.rint(ours["time"].to_numpy() / step).astype(np.int64)
     k_theirs = np.rint(theirs["time"].to_numpy() / step).astype(np.int64)
     common, i_ours, i_theirs = np.intersect1d(k_ours, k_theirs, return_indices=True)
@@ -88,25 +87,6 @@ def deviation(theirs: pd.DataFrame, ours: pd.DataFrame, step: float, columns) ->
     return worst, where, worst_window
 
 
-def initial_sets(theirs: pd.DataFrame, system) -> list[str]:
-    """`component.input=value` for each connected input as the tool initialised it: the
-    input's own value at the start if the tool reports it, else its source output's then
-    (through the connection's linear transformation); none if it records no start."""
-    if not len(theirs) or abs(float(theirs["time"].iloc[0]) - system.start_time) > 1e-9:
-        return []
-    sets = []
-    for c in system.connections:
-        end, start = f"{c.end_element}.{c.end_connector}", f"{c.start_element}.{c.start_connector}"
-        if end in theirs.columns:
-            value = float(theirs[end].iloc[0])
-        elif start in theirs.columns:
-            value = c.factor * float(theirs[start].iloc[0]) + c.offset
-        else:
-            continue
-        sets.append(f"{end}={value!r}")
-    return sets
-
-
 def run_tool(tool: str, ssps: list[Path], folder: Path, stop: str = "-") -> dict:
     """Run `ssps` in `tool`'s own process: {ssp stem: its table, or why it did not run}.
     `stop` as harness.interop.tools.stop_time reads it."""
@@ -129,23 +109,21 @@ def run_tool(tool: str, ssps: list[Path], folder: Path, stop: str = "-") -> dict
 
 
 class OurRuns:
-    """harness.master.algorithm's Jacobi runs, one per loop, stop and initial inputs."""
+    """harness.master.algorithm's Jacobi runs, one per loop and stop."""
 
     def __init__(self) -> None:
         self._runs: dict[tuple, pd.DataFrame] = {}
 
     def compare(self, ssp: Path, theirs: pd.DataFrame, columns=None) -> tuple[float, str, float]:
         """`deviation` of a tool's run of the catalogue `ssp` (or of its export) from
-        ours over the same time, started from the inputs the tool initialised, over
-        `columns` (default: every Real output of the SSD)."""
+        ours over the same time, over `columns` (default: every Real output of the SSD)."""
         from harness.master.algorithm import run
 
         system = system_of(ssp)
         stop = round(float(theirs["time"].iloc[-1]) / system.step_size) * system.step_size
-        sets = tuple(initial_sets(theirs, system))
-        key = (str(ssp), stop, sets)
+        key = (str(ssp), stop)
         if key not in self._runs:
-            self._runs[key] = run(ssp, algorithm="jacobi", stop=stop, sets=list(sets))
+            self._runs[key] = run(ssp, algorithm="jacobi", stop=stop)
         columns = columns or [f"{c}.{v}" for c, v in outputs_of(system)]
         return deviation(theirs, self._runs[key], system.step_size, columns)
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.common.atomic import save_figure
+from harness.common.atomic import replacing, save_figure
 from harness.ssp.ssd import parse
 
 
@@ -165,43 +165,35 @@ class Comparison:
         return column, chosen[column]
 
 
-def initial_inputs(system, result: pd.DataFrame) -> list[str]:
-    """`component.input=value` for every connected Real input, as libcosim initialised it.
-
-    libcosim propagates connected outputs into inputs during FMI initialisation mode, while
-    harness.master.algorithm initialises each FMU from its start values and connects from the first
-    step on; starting the master from libcosim's initial inputs removes that difference.
-    """
-    ends = {(c.end_element, c.end_connector) for c in system.connections}
-    return [
-        f"{comp.name}.{c.name}={float(result[f'{comp.name}.{c.name}'].iloc[0])!r}"
-        for comp in system.components
-        for c in comp.connectors
-        if c.kind == "input" and c.type == "Real" and (comp.name, c.name) in ends
-    ]
+def deviations(theirs: pd.DataFrame, ours: pd.DataFrame) -> dict[str, float]:
+    """Per column of `ours`: max |libcosim - ours| / the column's range in `ours` (inf if
+    the runs have different lengths)."""
+    result = {}
+    for column in ours.columns[1:]:
+        a, b = theirs[column].to_numpy(), ours[column].to_numpy()
+        span = float(np.ptp(b)) or max(abs(float(b[0])), 1.0)
+        result[column] = float(np.max(np.abs(a - b))) / span if len(a) == len(b) else math.inf
+    return result
 
 
-def compare(ssp: Path | str, stop: float | None = None) -> Comparison:
-    """Run `ssp` in libcosim and in harness.master.algorithm (Jacobi, libcosim's initial inputs)."""
+def compare(ssp: Path | str, stop: float | None = None, ours: pd.DataFrame | None = None):
+    """Run `ssp` in libcosim and compare it with harness.master.algorithm's Jacobi run
+    (`ours` if given, else run here). Both masters initialise alike (connected inputs from
+    their sources' initial outputs), so the runs are compared from t = 0 on."""
     from harness.master import algorithm as master
 
     ssp = Path(ssp)
     started = _time.perf_counter()
-    ours_lc = run(ssp, stop)
+    theirs = run(ssp, stop)
     middle = _time.perf_counter()
-    system = _system(ssp)
-    ours = master.run(ssp, algorithm="jacobi", stop=stop, sets=initial_inputs(system, ours_lc))
+    if ours is None:
+        ours = master.run(ssp, algorithm="jacobi", stop=stop)
     done = _time.perf_counter()
-    deviations = {}
-    for column in ours.columns[1:]:
-        a, b = ours_lc[column].to_numpy(), ours[column].to_numpy()
-        span = float(np.ptp(b)) or max(abs(float(b[0])), 1.0)
-        deviations[column] = float(np.max(np.abs(a - b))) / span if len(a) == len(b) else math.inf
     return Comparison(
         str(ssp),
-        float(ours_lc.attrs["stop"]),
-        float(ours_lc["time"].iloc[-1]),
-        deviations,
+        float(theirs.attrs["stop"]),
+        float(theirs["time"].iloc[-1]),
+        deviations(theirs, ours),
         middle - started,
         done - middle,
     )
@@ -220,7 +212,7 @@ def plot_comparison(ssp: Path | str, png: Path | str, stop: float | None = None)
     ssp = Path(ssp)
     theirs = run(ssp, stop)
     system = _system(ssp)
-    jacobi = master.run(ssp, algorithm="jacobi", stop=stop, sets=initial_inputs(system, theirs))
+    jacobi = master.run(ssp, algorithm="jacobi", stop=stop)
     gauss_seidel = master.run(ssp, stop=stop)
     feedback = next(  # what the DAQ feeds back to the (inner) controller
         f"{c.start_element}.{c.start_connector}"
@@ -260,8 +252,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("ssp", nargs="*", help="default: dist/ssp/*.ssp")
     parser.add_argument("--plot", metavar="PNG", help="picture of the first SSP's comparison")
     parser.add_argument("--json", action="store_true", help="one JSON comparison per line")
+    parser.add_argument(
+        "--save",
+        metavar="DIR",
+        help="only run libcosim: its table of each SSP as DIR/<name>.pkl (pickled DataFrame)",
+    )
     args = parser.parse_args(argv)
     paths = args.ssp or sorted(str(p) for p in Path("dist/ssp").glob("*.ssp"))
+    if args.save:
+        for path in paths:
+            with replacing(Path(args.save) / f"{Path(path).stem}.pkl") as tmp:
+                run(path).to_pickle(tmp)
+        return
     if args.json:
         for path in paths:
             print(json.dumps(dataclasses.asdict(compare(path))), flush=True)

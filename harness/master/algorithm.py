@@ -15,7 +15,11 @@ Order of work, each step failing with one line that names file, element or value
    cycle), take the one with the fewest inputs from unplaced components, so the cycle is
    broken at its connections from unplaced components, which then carry the previous
    step's values. `order=` in the SSD annotation or `--order` override the rule;
-5. instantiate every FMU with fmpy's FMU2Slave, initialise, and step: Gauss-Seidel sets each
+5. instantiate every FMU with fmpy's FMU2Slave and initialise them together, as libcosim,
+   ecos and the FMU containers do: in initialisation mode each connected input takes its
+   source's output (FMI initial unknowns), pass after pass in the stepping order until
+   none changes (at most one pass per component), then every FMU leaves initialisation
+   mode; then step: Gauss-Seidel sets each
    component's inputs from the latest outputs just before stepping it; Jacobi sets all
    inputs from the outputs at the start of the step, then steps all. Every connector (or a
    chosen subset) is recorded at every communication point.
@@ -27,7 +31,7 @@ import tempfile
 import time as _time
 import zipfile
 import zlib
-from ctypes import c_double, c_uint
+from ctypes import CDLL, c_double, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -137,6 +141,8 @@ class _Unit:
     set_real: object = None  # the binary's fmi2SetReal, fmi2DoStep, fmi2GetReal
     do_step: object = None
     get_real: object = None
+    n_inputs: object = None  # len(inputs), len(outputs) as c_size_t, for set_real / get_real
+    n_outputs: object = None
     fixed: list = field(default_factory=list)  # unconnected inputs: (index, value)
 
 
@@ -371,9 +377,10 @@ class Simulation:
         units: dict[str, _Unit] = {}
         try:
             for comp in system.components:
-                units[comp.name] = self._instantiate(comp)
+                units[comp.name] = self._instantiate(comp, leave_initialisation=False)
             views = self._buffers(units)
             self._wire(units)
+            self._initialise(units)
             return self._loop(units, views, progress)
         finally:
             for unit in units.values():
@@ -385,13 +392,18 @@ class Simulation:
         for comp in self.package.system.components:
             self._instantiate(comp).instance.close()
 
-    def _instantiate(self, comp) -> _Unit:
+    def _instantiate(self, comp, leave_initialisation: bool = True) -> _Unit:
+        """The component's instance with its parameters set, in initialisation mode unless
+        `leave_initialisation`."""
         try:
             instance = self.instance_factory(self.fmu_paths[comp.name], comp.name)
         except FmuCallError as exc:
             raise MasterError(f"component {comp.name}: {exc}") from None
         try:
-            instance.initialize(start_time=self.start, **self.parameters.get(comp.name, {}))
+            parameters = self.parameters.get(comp.name, {})
+            instance.enter_initialization(start_time=self.start, **parameters)
+            if leave_initialisation:
+                instance.exit_initialization()
         except FmuCallError as exc:
             instance.close()
             raise MasterError(f"component {comp.name}: {exc.detail}") from None
@@ -405,14 +417,15 @@ class Simulation:
             instance.close()
             raise
         # fmpy's wrappers raise on a bad status before the FMU's message can be read: the
-        # stepping loop calls the library's functions (argument types set by fmpy) directly
+        # stepping loop calls the library's functions directly. fmi2Set/GetReal go through
+        # a second handle on the same library without argument types, so each call passes
+        # ready ctypes objects instead of converting its arguments (over half its cost)
         dll = instance.slave.dll
-        unit.handle = instance.slave.component
-        unit.set_real, unit.do_step, unit.get_real = (
-            dll.fmi2SetReal,
-            dll.fmi2DoStep,
-            dll.fmi2GetReal,
-        )
+        plain = CDLL(dll._name, handle=dll._handle)
+        unit.handle = c_void_p(instance.slave.component)
+        unit.set_real, unit.get_real = plain.fmi2SetReal, plain.fmi2GetReal
+        unit.do_step = dll.fmi2DoStep  # its argument types convert the times
+        unit.n_inputs, unit.n_outputs = c_size_t(len(inputs)), c_size_t(len(outputs))
         return unit
 
     @staticmethod
@@ -456,6 +469,36 @@ class Simulation:
             for i, value in unit.fixed:
                 unit.input_values[i] = value
 
+    def _initialise(self, units) -> None:
+        """Connected inputs from their sources' initial outputs until a pass changes none,
+        then every FMU leaves initialisation mode (the instances are in `units`: `run`
+        frees them whatever fails)."""
+        order = [units[n] for n in self.order]
+        for unit in order:
+            self._read_outputs(unit, self.start)
+        for _ in range(len(order)):
+            changed = False
+            for unit in order:
+                values = unit.input_values
+                for i, source in enumerate(unit.sources):
+                    if source is not None:
+                        src, index, factor, offset = source
+                        value = factor * src.output_values[index] + offset
+                        changed |= value != values[i]
+                        values[i] = value
+                if unit.inputs:
+                    status = unit.set_real(unit.handle, unit.input_vrs, unit.n_inputs, values)
+                    if status > 1:
+                        self._fail(unit, "fmi2SetReal in initialisation mode", status)
+                self._read_outputs(unit, self.start)
+            if not changed:
+                break
+        for unit in order:
+            try:
+                unit.instance.exit_initialization()
+            except FmuCallError as exc:
+                raise MasterError(f"component {unit.name}: {exc.detail}") from None
+
     def _loop(self, units, views, progress) -> pd.DataFrame:
         order = [units[n] for n in self.order]
         n_steps = round((self.stop - self.start) / self.step)
@@ -484,8 +527,8 @@ class Simulation:
                     for i, s in enumerate(unit.sources)
                     if s
                 ],
-                *(unit.set_real, unit.handle, unit.input_vrs, len(unit.inputs), unit.input_values),
-                *(unit.do_step, unit.get_real, unit.output_vrs, len(unit.outputs)),
+                *(unit.set_real, unit.handle, unit.input_vrs, unit.n_inputs, unit.input_values),
+                *(unit.do_step, unit.get_real, unit.output_vrs, unit.n_outputs),
                 unit.output_values,
             )
             for unit in order
@@ -516,11 +559,11 @@ class Simulation:
                 ) in plan:
                     for i, src, index, factor, offset in links:
                         ins[i] = factor * src[index] + offset
-                    if n_in and (status := set_real(c, in_vrs, n_in, ins)) > 1:
+                    if n_in.value and (status := set_real(c, in_vrs, n_in, ins)) > 1:
                         self._fail(unit, "fmi2SetReal", status)
                     if (status := do_step(c, t, h, 1)) > 1:
                         self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
-                    if n_out and (status := get_real(c, out_vrs, n_out, outs)) > 1:
+                    if n_out.value and (status := get_real(c, out_vrs, n_out, outs)) > 1:
                         self._fail(unit, f"fmi2GetReal at t = {t + h:.6g} s", status)
             table[k + 1, :split], table[k + 1, split:] = outputs, inputs
             if progress is not None and (k % 1000 == 0 or k == n_steps - 1):
@@ -556,7 +599,7 @@ class Simulation:
                     src, index, factor, offset = source
                     values[i] = factor * src.output_values[index] + offset
             if unit.inputs:
-                status = unit.set_real(unit.handle, unit.input_vrs, len(unit.inputs), values)
+                status = unit.set_real(unit.handle, unit.input_vrs, unit.n_inputs, values)
                 if status > 1:
                     self._fail(unit, "fmi2SetReal", status)
 
@@ -567,9 +610,7 @@ class Simulation:
 
     def _read_outputs(self, unit, t) -> None:
         if unit.outputs:
-            status = unit.get_real(
-                unit.handle, unit.output_vrs, len(unit.outputs), unit.output_values
-            )
+            status = unit.get_real(unit.handle, unit.output_vrs, unit.n_outputs, unit.output_values)
             if status > 1:
                 self._fail(unit, f"fmi2GetReal at t = {t:.6g} s", status)
 

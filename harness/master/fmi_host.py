@@ -152,9 +152,16 @@ class SlaveInstance:
         return self._call("fmi2GetReal", self.slave.getReal, [self.vr(n) for n in names])
 
     def initialize(self, start_time: float = 0.0, **parameters: float) -> None:
+        self.enter_initialization(start_time, **parameters)
+        self.exit_initialization()
+
+    def enter_initialization(self, start_time: float = 0.0, **parameters: float) -> None:
+        """Set up the experiment, enter initialisation mode and set the start values."""
         self._call("fmi2SetupExperiment", self.slave.setupExperiment, startTime=start_time)
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
         self.set(**parameters)
+
+    def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
 
     def step(self, time: float, step_size: float) -> None:

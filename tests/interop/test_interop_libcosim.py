@@ -3,23 +3,24 @@ catalogue .ssp as it is, runs it to its stop time, and its signals equal our mas
 
 libcosim's fixed-step algorithm is what our master calls Jacobi: each FMU steps from the
 outputs of the previous communication point, one step of delay on every connection where
-Gauss-Seidel has none. So libcosim is compared with the master's Jacobi run, started from
-the inputs libcosim propagated during initialisation (see harness.interop.libcosim_run), within
-`TOLERANCE` of each signal's range, for every recorded signal: the feedback, the current and
-all the others. Each loop runs in its own process, two at a time: libcosim's 200 s runs take
-seconds, and a crash fails that loop only.
+Gauss-Seidel has none. Both masters initialise alike (connected inputs from their sources'
+initial outputs until none changes), so libcosim's run equals the session's Jacobi run of
+the loop (`loop_results`, shared with tests/loops) within `TOLERANCE` of each signal's
+range, from t = 0 on, for every recorded signal: the feedback, the current and all the
+others. libcosim runs each loop in its own process, two at a time: a crash fails that loop
+only.
 """
 
-import json
 import subprocess
 import sys
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
-from harness.interop.libcosim_run import TOLERANCE, Comparison, LibcosimError, run
+from harness.interop.libcosim_run import TOLERANCE, LibcosimError, deviations, run
 from harness.master.fmi_host import SlaveInstance
 from harness.ssp.catalogue import LOOPS
 
@@ -41,10 +42,10 @@ def _signals(system) -> list[str]:
     return [*feedback, "load.current", "daq.current"]
 
 
-def _compare_in_a_process(ssp: Path):
-    """harness.interop.libcosim_run's comparison in its own process: a crash fails one loop only."""
+def _libcosim_in_a_process(ssp: Path, out: Path):
+    """libcosim's table of `ssp`, run in its own process: a crash fails one loop only."""
     done = subprocess.run(
-        [sys.executable, "-m", "harness.interop.libcosim_run", "--json", str(ssp)],
+        [sys.executable, "-m", "harness.interop.libcosim_run", "--save", str(out), str(ssp)],
         capture_output=True,
         text=True,
         timeout=900,
@@ -52,14 +53,22 @@ def _compare_in_a_process(ssp: Path):
     if done.returncode != 0:
         tail = "\n".join(done.stderr.strip().splitlines()[-5:])
         return AssertionError(f"{ssp.name}: exit status {done.returncode}: {tail}")
-    return Comparison(**json.loads(done.stdout.splitlines()[-1]))
+    return pd.read_pickle(out / f"{ssp.stem}.pkl")
 
 
 @pytest.fixture(scope="module")
-def comparisons(ssp_dir):
+def comparisons(ssp_dir, loop_results, tmp_path_factory):
+    out = tmp_path_factory.mktemp("libcosim")
     with ThreadPoolExecutor(max_workers=2) as pool:  # two processes at a time
-        futures = {n: pool.submit(_compare_in_a_process, ssp_dir / f"{n}.ssp") for n in CLOSED}
-        return {name: future.result() for name, future in futures.items()}
+        futures = {
+            n: pool.submit(_libcosim_in_a_process, ssp_dir / f"{n}.ssp", out) for n in CLOSED
+        }
+        ours = {n: loop_results(n, algorithm="jacobi") for n in CLOSED}  # meanwhile, here
+        theirs = {name: future.result() for name, future in futures.items()}
+    return {
+        name: table if isinstance(table, Exception) else (table, deviations(table, ours[name]))
+        for name, table in theirs.items()
+    }
 
 
 def test_the_catalogue_has_closed_loops():
@@ -71,13 +80,14 @@ def test_libcosim_runs_the_loop_to_its_stop_time_as_our_master_does(comparisons,
     result = comparisons[name]
     if isinstance(result, Exception):
         raise result
-    assert result.reached == pytest.approx(SYSTEMS[name].stop_time, abs=1e-9)
+    theirs, deviation = result
+    assert theirs["time"].iloc[-1] == pytest.approx(SYSTEMS[name].stop_time, abs=1e-9)
     signals = _signals(SYSTEMS[name])
-    assert set(signals) <= set(result.deviations), signals
+    assert set(signals) <= set(deviation), signals
     for column in signals:  # feedback and current first, for a readable failure
-        assert result.deviations[column] <= TOLERANCE, (column, result.deviations[column])
-    column, worst = result.worst()
-    assert worst <= TOLERANCE, (column, worst)
+        assert deviation[column] <= TOLERANCE, (column, deviation[column])
+    column = max(deviation, key=deviation.get)
+    assert deviation[column] <= TOLERANCE, (column, deviation[column])
 
 
 def _rewritten(source: Path, target: Path, old: bytes, new: bytes) -> Path:

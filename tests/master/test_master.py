@@ -190,3 +190,16 @@ def test_a_refused_step_names_component_time_and_the_fmus_reason(unpacked):
     message = str(err.value)
     assert message.startswith("component ") and "fmi2DoStep at t = " in message
     assert "returned fmi2Discard: " in message and "refused, state unchanged" in message
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_initialisation_gives_each_connected_input_its_sources_initial_output(
+    loop_results, algorithm
+):
+    # as libcosim, ecos and the FMU containers initialise: the command map's output at
+    # t = 0 is already the map of the initial command (1.5 %), not of the input's start
+    # value, so the static map's output does not move when the first step leaves it alone
+    result = loop_results("strain_via_power", algorithm=algorithm)
+    first, second = result.iloc[0], result.iloc[1]
+    assert first["map.input"] == first["command.command"] == second["command.command"] == 1.5
+    assert first["map.output"] == second["map.output"] != 0.0

@@ -6,6 +6,7 @@ The committed references (tests/references/) are regenerated, after a deliberate
 model outputs, with `sma-cosim reference create --all --out tests/references`.
 """
 
+import json
 import re
 import zipfile
 from pathlib import Path
@@ -140,10 +141,16 @@ def test_bad_arguments_are_one_line_errors(capsys):
 
 
 def _copy_reference(folder: Path, name: str = LOOP) -> tuple[Path, Path]:
+    """A committed reference as written before sidecars carried the CSV's digest and row
+    count, which the loader still reads: damage to the CSV then reaches the checks of its
+    content (with the digest, any change of its bytes is refused before them)."""
     csv, sidecar, _ = reference.paths(folder, name)
     folder.mkdir(parents=True, exist_ok=True)
     csv.write_bytes(reference.paths(REFS, name)[0].read_bytes())
-    sidecar.write_bytes(reference.paths(REFS, name)[1].read_bytes())
+    info = json.loads(reference.paths(REFS, name)[1].read_text())
+    info.pop("data_sha256", None)
+    info.pop("rows", None)
+    sidecar.write_text(json.dumps(info, indent=1))
     return csv, sidecar
 
 
