@@ -108,7 +108,7 @@ class ModelSlave(Fmi2Slave):
         }
         # inputs whose value strictly inside (min, max) needs no further check
         self._input_bounds = tuple(
-            (v, v.min, v.max) if v.type in ("Real", "Integer") else (v, None, None)
+            (v, v.name, v.min, v.max) if v.type in ("Real", "Integer") else (v, v.name, None, None)
             for v in self._inputs
         )
         self._share_reals()
@@ -138,6 +138,7 @@ class ModelSlave(Fmi2Slave):
             (v.name, slot[v.name]) for _vr, v in shared if v.causality == "output"
         )
         self._slot_of_input = dict(self._input_slots)
+        self._unshared_inputs = tuple(v.name for v in self._inputs if v.name not in slot)
 
     def _pull(self) -> None:
         """Bring the inputs the binary may have set in the buffer into `_values`."""
@@ -423,16 +424,19 @@ class ModelSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self._error(f"communication step size {step_size!r} s must be finite and > 0")
             return False
-        inputs = self._input_values()
-        for var, lo, hi in self._input_bounds:
-            value = inputs[var.name]
+        reals = self._reals  # the inputs' truth (see _share_reals); _values catches up on _pull
+        inputs = {name: reals[slot] for name, slot in self._input_slots}
+        for name in self._unshared_inputs:
+            inputs[name] = self._values[name]
+        for var, name, lo, hi in self._input_bounds:
+            value = inputs[name]
             if lo is not None and lo < value < hi:
                 continue
             reason = var.check(value)
             if reason is not None:
                 self._error(
                     f"step at t = {current_time:.9g} s refused, state unchanged: "
-                    + describe_failure(var, inputs[var.name], reason)
+                    + describe_failure(var, value, reason)
                 )
                 return False
         saved = model.snapshot()

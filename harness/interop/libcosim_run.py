@@ -255,7 +255,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--save",
         metavar="DIR",
-        help="only run libcosim: its table of each SSP as DIR/<name>.pkl (pickled DataFrame)",
+        help="only run libcosim: its table of each SSP, in turn, as DIR/<name>.pkl (a pickled "
+        "DataFrame, written when that run has finished)",
     )
     args = parser.parse_args(argv)
     paths = args.ssp or sorted(str(p) for p in Path("dist/ssp").glob("*.ssp"))

@@ -34,25 +34,47 @@ def _metric_targets(result: pd.DataFrame, path) -> None:
     pd.DataFrame(rows, columns=["loop", "step", "metric", "value"]).to_csv(path, index=False)
 
 
-def test_step_metric_targets_recover_a_perturbed_convection_coefficient(ssp_of, tmp_path):
-    truth = 70.0
-    _metric_targets(_truth(ssp_of, {"wire.h_conv": truth}), tmp_path / "targets.csv")
-    result = calibrate(
-        [LOOP],
-        ["wire.h_conv=60:120:95"],
-        metrics=tmp_path / "targets.csv",
-        out=tmp_path / "out",
+H_CONV = 70.0  # W/(m2 K), the "unknown" convection coefficient of the metric targets
+
+
+@pytest.fixture(scope="module")
+def h_conv_fit(ssp_of, tmp_path_factory):
+    """A calibration of h_conv on step-metric targets made with H_CONV, cut short after 4
+    evaluations (a budget cut stands for a kill: the same deterministic path, stopped
+    early) and rerun with the full budget: what each finished, and the cache between."""
+    folder = tmp_path_factory.mktemp("h_conv")
+    _metric_targets(_truth(ssp_of, {"wire.h_conv": H_CONV}), folder / "targets.csv")
+    options = dict(
+        metrics=folder / "targets.csv",
+        out=folder / "out",
         ssv_files=(THERMAL,),
         stop=STOP,
-        max_evaluations=40,
         ssp_of=ssp_of,
         plots=False,
         log=lambda _m: None,
     )
-    assert result.values["wire.h_conv"] == pytest.approx(truth, rel=0.05)
+    cache = folder / "out" / "cache" / LOOP / "points"
+    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=4, **options)
+    first = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    result = calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=40, **options)
+    second = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    return result, folder / "out", first, second
+
+
+def test_step_metric_targets_recover_a_perturbed_convection_coefficient(h_conv_fit):
+    result, out, _, _ = h_conv_fit
+    assert result.values["wire.h_conv"] == pytest.approx(H_CONV, rel=0.05)
     assert result.cost < result.initial_cost
-    assert (tmp_path / "out" / "calibrated.ssv").is_file()
-    assert "wire.h_conv" in (tmp_path / "out" / "report.md").read_text()
+    assert (out / "calibrated.ssv").is_file()
+    assert "wire.h_conv" in (out / "report.md").read_text()
+
+
+def test_a_rerun_reuses_the_finished_evaluations_of_an_interrupted_one(h_conv_fit):
+    _, _, first, second = h_conv_fit
+    assert len(first) >= 2
+    assert set(first) <= set(second)
+    assert all(second[name] == mtime for name, mtime in first.items())  # not run again
+    assert len(second) > len(first)
 
 
 def test_time_series_target_recovers_a_perturbed_heat_capacity(ssp_of, tmp_path):
@@ -73,29 +95,6 @@ def test_time_series_target_recovers_a_perturbed_heat_capacity(ssp_of, tmp_path)
         log=lambda _m: None,
     )
     assert fitted.values["wire.specific_heat"] == pytest.approx(truth, rel=0.05)
-
-
-def test_a_rerun_reuses_the_finished_evaluations_of_an_interrupted_one(ssp_of, tmp_path):
-    _metric_targets(_truth(ssp_of, {"wire.h_conv": 70.0}), tmp_path / "targets.csv")
-    options = dict(
-        metrics=tmp_path / "targets.csv",
-        out=tmp_path / "out",
-        ssv_files=(THERMAL,),
-        stop=STOP,
-        ssp_of=ssp_of,
-        plots=False,
-        log=lambda _m: None,
-    )
-    # a budget cut short stands for a kill: the same deterministic path, stopped early
-    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=4, **options)
-    cache = tmp_path / "out" / "cache" / LOOP / "points"
-    first = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    assert len(first) >= 2
-    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=40, **options)
-    second = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    assert set(first) <= set(second)
-    assert all(second[name] == mtime for name, mtime in first.items())  # not run again
-    assert len(second) > len(first)
 
 
 def test_bounds_may_not_leave_the_parameters_physical_range():

@@ -42,33 +42,66 @@ def _signals(system) -> list[str]:
     return [*feedback, "load.current", "daq.current"]
 
 
-def _libcosim_in_a_process(ssp: Path, out: Path):
-    """libcosim's table of `ssp`, run in its own process: a crash fails one loop only."""
-    done = subprocess.run(
-        [sys.executable, "-m", "harness.interop.libcosim_run", "--save", str(out), str(ssp)],
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    if done.returncode != 0:
-        tail = "\n".join(done.stderr.strip().splitlines()[-5:])
-        return AssertionError(f"{ssp.name}: exit status {done.returncode}: {tail}")
-    return pd.read_pickle(out / f"{ssp.stem}.pkl")
+def _libcosim_in_a_process(ssps: list[Path], out: Path) -> str:
+    """libcosim's tables of `ssps`, run one after the other in a process of their own, as
+    out/<name>.pkl; the end of its error output if the process failed."""
+    command = [sys.executable, "-m", "harness.interop.libcosim_run", "--save", str(out)]
+    done = subprocess.run([*command, *map(str, ssps)], capture_output=True, text=True, timeout=900)
+    if done.returncode == 0:
+        return ""
+    return f"exit status {done.returncode}: " + "\n".join(done.stderr.strip().splitlines()[-5:])
+
+
+def _libcosim_tables(ssps: list[Path], out: Path) -> dict:
+    """{name: libcosim's table, or the AssertionError of the process that ran it}. Two
+    processes take half of the loops each; if one dies, each loop it left is run again in
+    a process of its own, so a crash fails the loop that crashes and no other."""
+    tables: dict = {}
+
+    def batch(part: list[Path]) -> None:
+        failure = _libcosim_in_a_process(part, out)
+        for ssp in part:
+            if (out / f"{ssp.stem}.pkl").is_file():
+                tables[ssp.stem] = pd.read_pickle(out / f"{ssp.stem}.pkl")
+            elif len(part) > 1:
+                batch([ssp])
+            else:
+                tables[ssp.stem] = AssertionError(f"{ssp.name}: {failure or 'no table'}")
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(batch, [ssps[0::2], ssps[1::2]]))
+    return tables
 
 
 @pytest.fixture(scope="module")
 def comparisons(ssp_dir, loop_results, tmp_path_factory):
     out = tmp_path_factory.mktemp("libcosim")
-    with ThreadPoolExecutor(max_workers=2) as pool:  # two processes at a time
-        futures = {
-            n: pool.submit(_libcosim_in_a_process, ssp_dir / f"{n}.ssp", out) for n in CLOSED
-        }
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        theirs = pool.submit(_libcosim_tables, [ssp_dir / f"{n}.ssp" for n in CLOSED], out)
         ours = {n: loop_results(n, algorithm="jacobi") for n in CLOSED}  # meanwhile, here
-        theirs = {name: future.result() for name, future in futures.items()}
+        theirs = theirs.result()
     return {
         name: table if isinstance(table, Exception) else (table, deviations(table, ours[name]))
         for name, table in theirs.items()
     }
+
+
+def test_a_loop_whose_libcosim_process_dies_fails_alone(ssp_dir, tmp_path, monkeypatch):
+    # halves: [strain_pi_ki55, bode] and [bode_wire]; the first process dies at its first
+    # loop, so bode is run again on its own and only strain_pi_ki55 fails
+    ssps = [ssp_dir / f"{n}.ssp" for n in ("strain_pi_ki55", "bode_wire", "bode")]
+    real = _libcosim_in_a_process
+
+    def dying_at_strain_pi_ki55(part, out):
+        if part[0].stem == "strain_pi_ki55":
+            return "exit status -11: (killed by SIGSEGV)"
+        return real(part, out)
+
+    monkeypatch.setattr(sys.modules[__name__], "_libcosim_in_a_process", dying_at_strain_pi_ki55)
+    tables = _libcosim_tables(ssps, tmp_path)
+    assert isinstance(tables["strain_pi_ki55"], AssertionError)
+    assert "strain_pi_ki55.ssp: exit status -11" in str(tables["strain_pi_ki55"])
+    assert {n for n, t in tables.items() if isinstance(t, pd.DataFrame)} == {"bode_wire", "bode"}
 
 
 def test_the_catalogue_has_closed_loops():
