@@ -23,6 +23,7 @@ in the steady state of the first sample.
 """
 
 from collections.abc import Mapping
+from operator import attrgetter
 from typing import Any
 
 from .._runtime import Model, ParameterError, with_defaults
@@ -82,6 +83,14 @@ class Acquisition(Model):
             name: (2.0 * p[f"range_{name}"] / 2 ** p["adc_bits"], 2 ** (p["adc_bits"] - 1))
             for name in ("voltage", "shunt", "lvdt")
         }
+        # the per-sample constants, read once (the sample is the DAQ's hot path)
+        self._front = (
+            p["shunt_resistance"],
+            p["voltage_divider"],
+            p["lvdt_gain"],
+            (p["noise_voltage"], p["noise_shunt"], p["noise_lvdt"]) if p["noise"] else None,
+            p["min_current"],
+        )
         super().__init__(p, log)
 
     def reset(self) -> None:
@@ -99,17 +108,20 @@ class Acquisition(Model):
 
     def snapshot(self) -> tuple:
         """Shallow copies are enough: a sample replaces these values, except the filter
-        registers, updated in place, and the clipped-channel list, appended to."""
-        values = [getattr(self, name) for name in self.state_fields]
-        registers = self.state_fields.index("registers")
-        values[registers] = {k: z[:] for k, z in self.registers.items()}
-        values[self.state_fields.index("held")] = dict(self.held)
-        values[self.state_fields.index("clipped")] = self.clipped[:]
-        return tuple(values)
+        registers, updated in place, the held values, set in place, and the clipped-channel
+        list, appended to."""
+        return (
+            _STATE(self),
+            {k: z[:] for k, z in self.registers.items()},
+            dict(self.held),
+            self.clipped[:],
+        )
 
     def restore(self, snapshot: tuple) -> None:
-        for name, value in zip(self.state_fields, snapshot, strict=True):
+        values, registers, held, clipped = snapshot
+        for name, value in zip(self.state_fields, values, strict=True):
             setattr(self, name, value)
+        self.registers, self.held, self.clipped = registers, held, clipped
 
     def _convert(self, channel: str, volts: float) -> float:
         lsb, half = self._adc[channel]
@@ -125,43 +137,38 @@ class Acquisition(Model):
         return code * lsb
 
     def _sample(self, inputs: Mapping[str, float], noise: GaussianNoise) -> None:
-        p = self.params
-        shunt_v = inputs["wire_current"] * 1e-3 * p["shunt_resistance"]
-        wire_v = inputs["wire_voltage"] / p["voltage_divider"]
-        lvdt_v = inputs["wire_displacement"] * p["lvdt_gain"]
-        if p["noise"]:
-            wire_v += p["noise_voltage"] * noise.gauss()
-            shunt_v += p["noise_shunt"] * noise.gauss()
-            lvdt_v += p["noise_lvdt"] * noise.gauss()
-        volts = self._convert("voltage", wire_v) * p["voltage_divider"]
-        amps = self._convert("shunt", shunt_v) / p["shunt_resistance"]
-        millimetres = self._convert("lvdt", lvdt_v) / p["lvdt_gain"]
-        if abs(amps) * 1e3 >= p["min_current"]:
+        shunt, divider, lvdt_gain, noise_rms, min_current = self._front
+        shunt_v = inputs["wire_current"] * 1e-3 * shunt
+        wire_v = inputs["wire_voltage"] / divider
+        lvdt_v = inputs["wire_displacement"] * lvdt_gain
+        if noise_rms is not None:
+            wire_v += noise_rms[0] * noise.gauss()
+            shunt_v += noise_rms[1] * noise.gauss()
+            lvdt_v += noise_rms[2] * noise.gauss()
+        volts = self._convert("voltage", wire_v) * divider
+        amps = self._convert("shunt", shunt_v) / shunt
+        millimetres = self._convert("lvdt", lvdt_v) / lvdt_gain
+        held = self.held
+        if abs(amps) * 1e3 >= min_current:
             resistance = volts / amps
         elif self.started:
             # V/I is noise at this current: hold the filtered value (feeding the filter its
             # own output keeps it there), not one noisy sample
-            resistance = self.held["resistance"]
+            resistance = held["resistance"]
         else:
             resistance = self.last_resistance  # resistance_start until the first valid one
         self.last_resistance = resistance
-        raw = {
-            "resistance": resistance,
-            "power": volts * amps,
-            "displacement": millimetres,
-            "current": amps * 1e3,
-            "voltage": volts,
-        }
+        raw = (resistance, volts * amps, millimetres, amps * 1e3, volts)  # CHANNELS' order
         b, a, registers = self._b, self._a, self.registers
         if not self.started:
-            for name in CHANNELS:
-                registers[name] = settle(b, a, raw[name])
-        for name in CHANNELS:
-            self.held[name] = filter_step(b, a, registers[name], raw[name])
+            for name, x in zip(CHANNELS, raw, strict=True):
+                registers[name] = settle(b, a, x)
+        for name, x in zip(CHANNELS, raw, strict=True):
+            held[name] = filter_step(b, a, registers[name], x)
         if not self.started:
-            self.origin = self.held["displacement"]
+            self.origin = held["displacement"]
             self.started = True
-        self.held["resistance_raw"] = raw["resistance"]
+        held["resistance_raw"] = resistance
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
         if dt > 0.0:
@@ -183,3 +190,6 @@ class Acquisition(Model):
             "current": held["current"],
             "voltage": held["voltage"],
         }
+
+
+_STATE = attrgetter(*Acquisition.state_fields)  # every state field at once, as a tuple

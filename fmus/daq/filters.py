@@ -60,6 +60,11 @@ def filter_step(b: list[float], a: list[float], z: list[float], x: float) -> flo
     """One sample through the filter; updates the registers `z` in place."""
     y = b[0] * x + z[0]
     n = len(z)
+    if n == 3:  # the DAQ's default order, unrolled: the same operations in the same order
+        z[0] = b[1] * x - a[1] * y + z[1]
+        z[1] = b[2] * x - a[2] * y + z[2]
+        z[2] = b[3] * x - a[3] * y
+        return y
     for i in range(n - 1):
         z[i] = b[i + 1] * x - a[i + 1] * y + z[i + 1]
     z[n - 1] = b[n] * x - a[n] * y

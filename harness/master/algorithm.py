@@ -424,7 +424,7 @@ class Simulation:
         plain = CDLL(dll._name, handle=dll._handle)
         unit.handle = c_void_p(instance.slave.component)
         unit.set_real, unit.get_real = plain.fmi2SetReal, plain.fmi2GetReal
-        unit.do_step = dll.fmi2DoStep  # its argument types convert the times
+        unit.do_step = plain.fmi2DoStep  # times passed as c_double
         unit.n_inputs, unit.n_outputs = c_size_t(len(inputs)), c_size_t(len(outputs))
         return unit
 
@@ -534,8 +534,10 @@ class Simulation:
             for unit in order
         ]
         started = _time.perf_counter()
+        step = c_double(h)
         for k in range(n_steps):
             t = self.start + k * h
+            now = c_double(t)
             if jacobi:
                 self._fill_inputs(order)
                 for unit in order:
@@ -561,7 +563,7 @@ class Simulation:
                         ins[i] = factor * src[index] + offset
                     if n_in.value and (status := set_real(c, in_vrs, n_in, ins)) > 1:
                         self._fail(unit, "fmi2SetReal", status)
-                    if (status := do_step(c, t, h, 1)) > 1:
+                    if (status := do_step(c, now, step, 1)) > 1:
                         self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
                     if n_out.value and (status := get_real(c, out_vrs, n_out, outs)) > 1:
                         self._fail(unit, f"fmi2GetReal at t = {t + h:.6g} s", status)
@@ -604,7 +606,7 @@ class Simulation:
                     self._fail(unit, "fmi2SetReal", status)
 
     def _do_step(self, unit, t, h) -> None:
-        status = unit.do_step(unit.handle, t, h, 1)
+        status = unit.do_step(unit.handle, c_double(t), c_double(h), 1)
         if status > 1:
             self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
 
