@@ -2,6 +2,7 @@
 
 import math
 from collections.abc import Callable, Mapping
+from operator import attrgetter
 from typing import Any, ClassVar
 
 
@@ -43,12 +44,27 @@ class Model:
         for name in self.state_fields:
             setattr(self, name, _copy(state[name]))
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        fields = cls.state_fields
+        getter = attrgetter(*fields) if len(fields) > 1 else None
+        cls._state_values = staticmethod(  # every state field at once, as a tuple
+            getter or (lambda model: tuple(getattr(model, name) for name in fields))
+        )
+
     def snapshot(self) -> Any:
-        """A copy to roll a refused step back to; models with bulky state make it cheaper."""
-        return self.get_state()
+        """A copy to roll a refused step back to (taken before every step, so cheap: the
+        values themselves, copied only if one is a container); models whose containers
+        are large override it."""
+        values = self._state_values(self)
+        for value in values:
+            if type(value) not in _ATOMS:
+                return tuple(_copy(v) for v in values)
+        return values
 
     def restore(self, snapshot: Any) -> None:
-        self.set_state(snapshot)
+        for name, value in zip(self.state_fields, snapshot, strict=True):
+            setattr(self, name, value)
 
 
 _ATOMS = (float, int, bool, str, type(None))

@@ -23,7 +23,6 @@ in the steady state of the first sample.
 """
 
 from collections.abc import Mapping
-from operator import attrgetter
 from typing import Any
 
 from .._runtime import Model, ParameterError, with_defaults
@@ -111,7 +110,7 @@ class Acquisition(Model):
         registers, updated in place, the held values, set in place, and the clipped-channel
         list, appended to."""
         return (
-            _STATE(self),
+            self._state_values(self),
             {k: z[:] for k, z in self.registers.items()},
             dict(self.held),
             self.clipped[:],
@@ -190,6 +189,3 @@ class Acquisition(Model):
             "current": held["current"],
             "voltage": held["voltage"],
         }
-
-
-_STATE = attrgetter(*Acquisition.state_fields)  # every state field at once, as a tuple

@@ -66,13 +66,15 @@ class ElectronicLoad(Model):
         self.queue = []  # [(time, target)] commands not yet through the dead time
 
     def snapshot(self) -> tuple:
-        values = [getattr(self, name) for name in self.state_fields]
-        values[self.state_fields.index("queue")] = list(self.queue)
-        return tuple(values)
+        """The values, and a copy of the queue (appended to and popped in place; its
+        (time, target) entries are immutable)."""
+        return self._state_values(self), list(self.queue)
 
     def restore(self, snapshot: tuple) -> None:
-        for name, value in zip(self.state_fields, snapshot, strict=True):
-            setattr(self, name, list(value) if name == "queue" else value)
+        values, queue = snapshot
+        for name, value in zip(self.state_fields, values, strict=True):
+            setattr(self, name, value)
+        self.queue = queue
 
     def _delayed(self, target: float, dt: float) -> float:
         """The target of `dead_time` ago (the first one until then: the load starts at rest)."""

@@ -107,8 +107,10 @@ def test_140_MPa_gains_settle_under_other_loads(loop_results, loop, variant):
 
 
 def test_jacobi_equals_gauss_seidel_delayed_in_an_open_loop(loop_results):
-    gs = loop_results("characterisation")
-    jacobi = loop_results("characterisation", algorithm="jacobi")
+    # the Bode loop: command -> load -> wire -> DAQ with no feedback, driven over the whole
+    # strain range (0-3 %) and 0-610 mA
+    gs = loop_results("bode")
+    jacobi = loop_results("bode", algorithm="jacobi")
     n = len(gs.attrs["order"])  # Jacobi delays each link of the chain by one step
     # plant and load: exactly a delayed copy; DAQ outputs: within 0.5 % of their span, as
     # the same noise and ADC codes fall on slightly delayed inputs (V/I is left out: near
