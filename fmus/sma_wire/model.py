@@ -177,6 +177,7 @@ class SmaWire(Model):
         self._rate_down = p["rate_cool"] / p["strain_max"]
         self._R0 = p["R_max"] - p["R_slope"] * p["I_As"]  # martensite line at 0 mA
         self._branches_cache: tuple[tuple, tuple[float, float, float, float]] | None = None
+        self._decay_cache: tuple[float, tuple[float, float] | None] | None = None
         self._thermal = ThermalWire(p, cross_section_mm2(p["diameter"])) if p["thermal"] else None
         self._ambient = p["T_amb"]  # degC, the present ambient (parameter + input offset)
         super().__init__(p, log)
@@ -249,14 +250,16 @@ class SmaWire(Model):
             return min(target, x + self._rate_up * h)
         return max(target, x - self._rate_down * h)
 
-    def _heat_after(self, heat: float, current: float, h: float) -> float:
-        """Exact first-order heat balance over h with the current held: the temperature rise
-        is proportional to I^2 R, so the lag acts on I^2 (mA^2)."""
+    def _decays(self, h: float) -> tuple[float, float] | None:
+        """exp(-h/2 / tau), exp(-h / tau) of the exact first-order heat balance over a
+        sub-step h (None without a lag), kept for the last h: a host's steps repeat."""
+        cached = self._decay_cache
+        if cached is not None and cached[0] == h:
+            return cached[1]
         tau = self.params["tau_thermal"]
-        drive = current * current
-        if tau <= 0.0:
-            return drive
-        return drive + (heat - drive) * math.exp(-h / tau)
+        decays = (math.exp(-(0.5 * h) / tau), math.exp(-h / tau)) if tau > 0.0 else None
+        self._decay_cache = (h, decays)
+        return decays
 
     def _substeps(self, dt: float) -> tuple[int, float]:
         """(n, h): equal sub-steps of at most max_substep when the load depends on the
@@ -283,10 +286,17 @@ class SmaWire(Model):
             n, h = self._substeps(dt)
             heat = self.heat
             slope = self.params["minor_slope"]
+            # the temperature rise is proportional to I^2 R, so the lag acts on I^2 (mA^2),
+            # exactly with the current held
+            drive = current * current
+            decays = self._decays(h)
             for _ in range(n):
                 # the branch target follows the temperature at mid-step
-                mid = math.sqrt(self._heat_after(heat, current, 0.5 * h))
-                end = self._heat_after(heat, current, h)
+                if decays is None:
+                    mid, end = math.sqrt(drive), drive
+                else:
+                    mid = math.sqrt(drive + (heat - drive) * decays[0])
+                    end = drive + (heat - drive) * decays[1]
                 # only material that can still transform creeps: none at x = 0 or 1
                 creep = slope * 4.0 * x * (1.0 - x) * (math.sqrt(end) - math.sqrt(heat))
                 x = self._advance(x, mid, creep, force_ext, h)

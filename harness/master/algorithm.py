@@ -378,10 +378,10 @@ class Simulation:
         try:
             for comp in system.components:
                 units[comp.name] = self._instantiate(comp, leave_initialisation=False)
-            views = self._buffers(units)
+            row = self._buffers(units)
             self._wire(units)
             self._initialise(units)
-            return self._loop(units, views, progress)
+            return self._loop(units, row, progress)
         finally:
             for unit in units.values():
                 unit.instance.close()
@@ -429,19 +429,19 @@ class Simulation:
         return unit
 
     @staticmethod
-    def _buffers(units) -> tuple[np.ndarray, np.ndarray]:
-        """Every unit's output values in one C array and its input values in another, in
-        the order of the recorded columns: a row of the result is two array copies. The
-        returned numpy views share the arrays' memory."""
+    def _buffers(units) -> np.ndarray:
+        """Every unit's output values, then every unit's input values, in one C array in
+        the order of the recorded columns: a row of the result is one array copy. The
+        returned numpy view shares the array's memory."""
         n_out = sum(len(u.outputs) for u in units.values())
         n_in = sum(len(u.inputs) for u in units.values())
-        outs, ins = (c_double * max(n_out, 1))(), (c_double * max(n_in, 1))()
-        o = i = 0
+        row = (c_double * max(n_out + n_in, 1))()
+        o, i = 0, n_out
         for unit in units.values():
-            unit.output_values = (c_double * len(unit.outputs)).from_buffer(outs, 8 * o)
-            unit.input_values = (c_double * len(unit.inputs)).from_buffer(ins, 8 * i)
+            unit.output_values = (c_double * len(unit.outputs)).from_buffer(row, 8 * o)
+            unit.input_values = (c_double * len(unit.inputs)).from_buffer(row, 8 * i)
             o, i = o + len(unit.outputs), i + len(unit.inputs)
-        return np.frombuffer(outs, count=n_out), np.frombuffer(ins, count=n_in)
+        return np.frombuffer(row, count=n_out + n_in)
 
     def _wire(self, units) -> None:
         for unit in units.values():
@@ -499,7 +499,7 @@ class Simulation:
             except FmuCallError as exc:
                 raise MasterError(f"component {unit.name}: {exc.detail}") from None
 
-    def _loop(self, units, views, progress) -> pd.DataFrame:
+    def _loop(self, units, row, progress) -> pd.DataFrame:
         order = [units[n] for n in self.order]
         n_steps = round((self.stop - self.start) / self.step)
         if abs(n_steps * self.step - (self.stop - self.start)) > 1e-9 * max(1.0, self.stop):
@@ -510,12 +510,10 @@ class Simulation:
         columns = [f"{u.name}.{n}" for u in units.values() for n in u.outputs]
         columns += [f"{u.name}.{n}" for u in units.values() for n in u.inputs]
         table = np.empty((n_steps + 1, len(columns)))
-        outputs, inputs = views
-        split = len(outputs)
         for unit in units.values():
             self._read_outputs(unit, 0.0)
         self._fill_inputs(units.values())
-        table[0, :split], table[0, split:] = outputs, inputs
+        table[0] = row
         h = self.step
         jacobi = self.algorithm == "jacobi"
         # Gauss-Seidel's inner loop, unrolled per unit: its cost is most of the master's
@@ -567,7 +565,7 @@ class Simulation:
                         self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
                     if n_out.value and (status := get_real(c, out_vrs, n_out, outs)) > 1:
                         self._fail(unit, f"fmi2GetReal at t = {t + h:.6g} s", status)
-            table[k + 1, :split], table[k + 1, split:] = outputs, inputs
+            table[k + 1] = row
             if progress is not None and (k % 1000 == 0 or k == n_steps - 1):
                 progress(k + 1, n_steps)
         elapsed = _time.perf_counter() - started
