@@ -49,6 +49,7 @@ folder or absolute. Standard library only: this runs inside the FMU.
 
 import json
 import math
+import operator
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -105,7 +106,7 @@ class Network:
     def __call__(self, x: list[float]) -> float:
         out = self.b2
         for row, bias, weight in zip(self.w1, self.b1, self.w2, strict=True):
-            out += weight * math.tanh(bias + sum(w * v for w, v in zip(row, x, strict=True)))
+            out += weight * math.tanh(bias + sum(map(operator.mul, row, x)))
         return out
 
 
@@ -239,6 +240,10 @@ class NarmaL2(Model):
         self.output = float(self.params["output_min"])
         self.f_value = 0.0  # f and g of the latest sample, in physical units
         self.g_value = 0.0
+
+    def snapshot(self) -> tuple:
+        """The values themselves: a sample replaces the delay lines, never changes them."""
+        return self._state_values(self)
 
     def network_inputs(self) -> list[float]:
         """The delay lines as the networks see them: y samples and mean currents per tap."""
