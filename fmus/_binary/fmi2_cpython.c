@@ -296,7 +296,6 @@ typedef struct {
     char *name;
     Py_buffer view; /* of the slave's real_buffer, while `reals` is set */
     double *reals;  /* view.buf: [0] armed flag, then the Real inputs' and outputs' values */
-    size_t n_reals;
     int *slots;     /* per value reference: slot of a Real input, -slot of an output, or 0 */
     size_t n_slots;
 } Instance;
@@ -509,7 +508,6 @@ static void attach_reals(Instance *in)
             fits = copy[i] > -(int)n_reals && copy[i] < (int)n_reals;
         if (fits) {
             in->reals = in->view.buf;
-            in->n_reals = n_reals;
             in->slots = copy;
             in->n_slots = n_slots;
         } else {

@@ -479,17 +479,9 @@ class Simulation:
         for _ in range(len(order)):
             changed = False
             for unit in order:
-                values = unit.input_values
-                for i, source in enumerate(unit.sources):
-                    if source is not None:
-                        src, index, factor, offset = source
-                        value = factor * src.output_values[index] + offset
-                        changed |= value != values[i]
-                        values[i] = value
-                if unit.inputs:
-                    status = unit.set_real(unit.handle, unit.input_vrs, unit.n_inputs, values)
-                    if status > 1:
-                        self._fail(unit, "fmi2SetReal in initialisation mode", status)
+                before = list(unit.input_values)
+                self._fill_inputs([unit], "fmi2SetReal in initialisation mode")
+                changed |= list(unit.input_values) != before
                 self._read_outputs(unit, self.start)
             if not changed:
                 break
@@ -591,7 +583,7 @@ class Simulation:
                 units[column] = var.unit
         return units
 
-    def _fill_inputs(self, units) -> None:
+    def _fill_inputs(self, units, call: str = "fmi2SetReal") -> None:
         for unit in units:
             values = unit.input_values
             for i, source in enumerate(unit.sources):
@@ -601,7 +593,7 @@ class Simulation:
             if unit.inputs:
                 status = unit.set_real(unit.handle, unit.input_vrs, unit.n_inputs, values)
                 if status > 1:
-                    self._fail(unit, "fmi2SetReal", status)
+                    self._fail(unit, call, status)
 
     def _do_step(self, unit, t, h) -> None:
         status = unit.do_step(unit.handle, c_double(t), c_double(h), 1)
