@@ -68,6 +68,9 @@ full-range current steps; exact with tau_thermal = 0). With
 a load that does not depend on the motion (no spring) that is one update per step. With a
 spring, the stress depends on x and the step is split into equal sub-steps no longer than
 `max_substep` (1 ms by default).
+Start: x0 at ambient, or with `standby_current` the wire settled under a current held before
+t = 0 (steady heat state, the fraction the hysteresis holds it at, the strain measured from
+there): a bench that parks the wire at a standby current (docs/calibration.md).
 Heating depends on |I|; the voltage keeps the sign of I. A wire cannot push: negative
 tension is treated as slack (0 MPa) for the transformation shift and reported as 0.
 """
@@ -115,6 +118,7 @@ DEFAULTS: dict[str, Any] = {
     "T_amb": 25.0,  # degC, ambient temperature
     "T_amb_ref": 25.0,  # degC, ambient of the characterisation the currents were measured in
     "x0": 0.0,  # initial austenite fraction
+    "standby_current": 0.0,  # mA, held before t = 0: the wire starts settled under it
     "minor_slope": 0.002,  # 1/mA, slope of x inside the hysteresis loop (design choice)
     "tau_thermal": 1.0,  # s, time constant of the wire's heat balance (design choice)
     "max_substep": 0.001,  # s
@@ -180,12 +184,61 @@ class SmaWire(Model):
         self._decay_cache: tuple[float, tuple[float, float] | None] | None = None
         self._thermal = ThermalWire(p, cross_section_mm2(p["diameter"])) if p["thermal"] else None
         self._ambient = p["T_amb"]  # degC, the present ambient (parameter + input offset)
+        self.params, self._log = p, log  # _standby_state uses the strain, stress and log
+        self._standby = self._standby_state(p)
+        # the strain is reported from the position the wire starts in: the standby's
+        # settling (a fraction of a percent of the transformation) is not a contraction
+        self._strain_origin = self._strain(self._standby[0], 0.0) - self._strain(p["x0"], 0.0)
         super().__init__(p, log)
 
     def reset(self) -> None:
-        self.x = float(self.params["x0"])
-        self.heat = 0.0  # mA^2: the squared current the wire's temperature corresponds to
-        self.temperature = float(self.params["T_amb"])  # degC (thermal model)
+        # settled under the standby current (x0 at T_amb without one)
+        self.x, self.temperature = self._standby  # 1, degC (thermal model)
+        # mA^2: the squared current the wire's temperature corresponds to
+        self.heat = float(self.params["standby_current"]) ** 2
+
+    def _standby_state(self, p: Mapping[str, Any]) -> tuple[float, float]:
+        """(x, T degC): the wire settled under the standby current, from x0 at T_amb. The
+        heat balance is steady (thermal: I^2 R(x, T) = G (T - T_amb), R linear in T; the
+        current-driven model's heat state is the current squared) and x is where the
+        hysteresis holds it, clamp(x0, branches); refused without a steady state, logged
+        when it moves x by more than 1 % of the transformation."""
+        current = p["standby_current"]
+        if current < 0.0:
+            raise ParameterError(f"standby_current = {current} mA must not be negative")
+        x0, ambient = p["x0"], float(p["T_amb"])
+        if current == 0.0:
+            return x0, ambient
+        x, temperature, thermal = x0, ambient, self._thermal
+        for _ in range(50):  # fixed point of (x, T): x moves by far less than 1e-3 per pass
+            stress = self._stress(self._strain(x, 0.0), 0.0)
+            if thermal is None:
+                heating, cooling = self.branch_targets(current, stress)
+            else:
+                amps2 = (current * 1e-3) ** 2
+                conductance = thermal.conductance(0.0)
+                r_at_0 = thermal.resistance(x, 0.0)
+                r_per_k = thermal.resistance(x, 1.0) - r_at_0
+                if conductance <= amps2 * r_per_k:
+                    raise ParameterError(
+                        f"standby_current = {current} mA has no steady temperature: its "
+                        "Joule heating grows with temperature faster than convection removes it"
+                    )
+                temperature = (conductance * ambient + amps2 * r_at_0) / (
+                    conductance - amps2 * r_per_k
+                )
+                heating, cooling = thermal.branch_targets(temperature, stress)
+            settled = min(max(x0, min(heating, cooling)), max(heating, cooling))
+            if abs(settled - x) < 1e-12:
+                break
+            x = settled
+        if abs(x - x0) > 0.01:
+            held = f"{temperature:.1f} degC" if thermal is not None else "its heat balance"
+            self.warn(
+                f"standby_current = {current} mA holds the wire at {held} with austenite "
+                f"fraction {x:.3f}, not x0 = {x0}: the wire starts partly transformed"
+            )
+        return x, float(temperature)
 
     # --- load ---------------------------------------------------------------------------
 
@@ -340,9 +393,10 @@ class SmaWire(Model):
             resistance = p["R_A"] + (r_m - p["R_A"]) * (1.0 - x)
             temperature = self._equivalent_temperature(heating, resistance)
         amps = current * 1e-3
+        reported = strain - self._strain_origin
         return {
-            "strain": strain,
-            "displacement": strain * p["length"] / 100.0,
+            "strain": reported,
+            "displacement": reported * p["length"] / 100.0,
             "resistance": resistance,
             "voltage": amps * resistance * p["length"] * 1e-3,
             "power": amps * amps * resistance,

@@ -153,6 +153,12 @@ VARIABLES = (
         "degC",
         "Wire temperature (current-driven model: the steady state of its lagged current)",
     ),
+    _p(
+        "standby_current",
+        "mA",
+        "Current held before t = 0: the wire starts settled under it (0: at ambient)",
+        **NON_NEGATIVE,
+    ),
 )
 
 

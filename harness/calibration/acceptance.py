@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.analysis.metrics import StepMetrics, loop_metrics
+from harness.analysis.metrics import StepMetrics
 
 TABLE9 = Path(__file__).with_name("table9.csv")
 PI_LOOPS = ("strain_pi_ki55", "strain_pi_ki110", "strain_piff")
@@ -47,16 +47,6 @@ def measured(loops: Iterable[str] = PI_LOOPS) -> dict[tuple[str, int], dict[str,
     for t in read_metrics(TABLE9, lambda lp: _steps(lp)[0], only=wanted):
         out.setdefault((t.loop, t.step), {})[t.metric] = t.value
     return out
-
-
-def simulate(
-    ssp_of, ssv_files: Iterable[str | Path] = (), loops: Iterable[str] = PI_LOOPS, stop=STOP
-) -> dict[str, list[StepMetrics]]:
-    """The step metrics of each loop run once with the parameter sets applied."""
-    from harness.master.algorithm import run
-
-    files = [str(f) for f in ssv_files]
-    return {loop: loop_metrics(run(ssp_of(loop), ssv_files=files, stop=stop)) for loop in loops}
 
 
 def value(metrics: StepMetrics, metric: str) -> float | None:
@@ -176,7 +166,8 @@ def characterise(values: dict) -> dict[str, float]:
     from fmus.sma_wire.model import BIAS_SPRING
     from harness.analysis.characterisation import model_ramp, summary
 
-    params = {**wire_parameters(values), "max_substep": RAMP_SUBSTEP}
+    # the ramp starts from 0 mA, a cold wire: a set's standby current is not part of it
+    params = {**wire_parameters(values), "max_substep": RAMP_SUBSTEP, "standby_current": 0.0}
     numbers = summary(model_ramp(params))
     spring = model_ramp({**params, **BIAS_SPRING}, peak=SPRING_CURRENT)
     numbers["spring: max strain (%)"] = float(spring["strain"].max())

@@ -5,7 +5,8 @@ catalogue's own (tests/references/, default parameters), in the same format
     python3 -m harness.calibration.references create|check
 
 `sma-cosim reference` runs loops with their shipped parameters; these references are runs
-with `bench_hypothesis.ssv` applied and 250 s long (acceptance.STOP), so they pin what the
+with `bench_hypothesis.ssv` (and its PI companion, harness/calibration/sets.py) applied and
+250 s long (acceptance.STOP), so they pin what the
 calibration docs and acceptance counts rest on.
 """
 
@@ -14,18 +15,20 @@ import sys
 from pathlib import Path
 
 from harness.calibration.acceptance import PI_LOOPS, STOP
+from harness.calibration.sets import SETS, hypothesis_files
 from harness.references import regression as reference
-from harness.ssp.catalogue import PARAMETERS
 
-SET = PARAMETERS / "bench_hypothesis.ssv"
-FOLDER = Path(__file__).resolve().parents[2] / "tests" / "references" / SET.stem
+FOLDER = Path(__file__).resolve().parents[2] / "tests" / "references" / SETS["hypothesis"].stem
 
 
-def run_loops(ssp_of, loops=PI_LOOPS, ssv_file: Path = SET, stop: float = STOP) -> dict:
-    """loop -> the recorded table of one run with the set applied."""
+def run_loops(ssp_of, loops=PI_LOOPS, files_of=hypothesis_files, stop: float = STOP) -> dict:
+    """loop -> the recorded table of one run with `files_of(loop)` (SSV files) applied."""
     from harness.master.algorithm import run
 
-    return {loop: run(ssp_of(loop), ssv_files=[str(ssv_file)], stop=stop) for loop in loops}
+    return {
+        loop: run(ssp_of(loop), ssv_files=[str(f) for f in files_of(loop)], stop=stop)
+        for loop in loops
+    }
 
 
 def create(results: dict, folder: Path = FOLDER) -> list[Path]:

@@ -10,8 +10,8 @@ what is missing), and replaces the part of the doc between the two GENERATED mar
 A set is applied to a loop as the parameters of it that the loop has (`applicable`): the
 master refuses a parameter a loop lacks, and a set's controller parameters
 (`controller.error_scale` of the PI, `controller.weights` of NARMA-L2) exist in only some
-loops. The hypothesis set's strain NARMA-L2 loops use the weights retrained on that bench
-(`bench_hypothesis_narma.ssv`, see narma_retrain.py).
+loops. The hypothesis set's companions apply on top of it (harness/calibration/sets.py): the
+strain NARMA-L2 loops' retrained weights, the PI loops' integrator start.
 """
 
 import argparse
@@ -25,17 +25,11 @@ from pathlib import Path
 
 from harness.analysis.metrics import StepMetrics, loop_metrics
 from harness.calibration import acceptance
+from harness.calibration.sets import SETS, files_for
 from harness.common import atomic
 from harness.ssp import ssv
 from harness.ssp.catalogue import LOOPS, PARAMETERS
 
-SETS: dict[str, Path | None] = {
-    "default": None,  # the thesis's model (spec 2.2), as every loop ships
-    "physical": PARAMETERS / "bench_physical.ssv",
-    "hypothesis": PARAMETERS / "bench_hypothesis.ssv",
-}
-#: Strain NARMA-L2 loops under the hypothesis: its plant with the weights retrained on it.
-NARMA_SETS = {"hypothesis": PARAMETERS / "bench_hypothesis_narma.ssv"}
 VARIANTS = ("load_90MPa", "load_210MPa", "load_spring")  # the 140 MPa gains elsewhere
 VARIANT_LOOPS = ("strain_pi_ki55", "strain_pi_ki110", "strain_piff", "strain_narma")
 AFTER_LAST_STEP = 100.0  # s run after a profile's last step (Table 9's longest settle: 60)
@@ -63,12 +57,10 @@ def applicable(values: dict, loop: str) -> tuple[dict, list[str]]:
 
 
 def set_values(set_name: str, loop: str) -> dict:
-    """The parameter values a set gives `loop` (NARMA weights included), before filtering."""
-    path = SETS[set_name]
-    values = ssv.read(path) if path else {}
-    narma = NARMA_SETS.get(set_name)
-    if narma and narma.is_file() and "strain_narma" in loop:
-        values = {**values, **ssv.read(narma)}
+    """The parameter values a set gives `loop` (its companions included), before filtering."""
+    values: dict = {}
+    for path in files_for(set_name, loop):
+        values.update(ssv.read(path))
     return values
 
 
@@ -352,7 +344,8 @@ def markdown(results: dict) -> str:
         "on the plant's own output (`harness/analysis/metrics.py`). Thesis-profile loops run "
         f"{AFTER_LAST_STEP:g} s past their last step. Sets: `default` the thesis's model as "
         "shipped, `physical` `bench_physical.ssv`, `hypothesis` `bench_hypothesis.ssv` "
-        "(strain NARMA-L2: `bench_hypothesis_narma.ssv`, retrained weights).",
+        "(with `bench_hypothesis_narma.ssv` on strain NARMA-L2: retrained weights; with "
+        "`bench_hypothesis_pi.ssv` on PI loops: integrator from the standby current).",
         "",
         "### Table 9 acceptance (PI and PI + FF rows, counts / needed)",
         "",

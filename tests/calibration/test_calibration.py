@@ -138,7 +138,8 @@ PHYSICAL = PARAMETERS / "bench_physical.ssv"
 
 @pytest.fixture(scope="module")
 def hypothesis_runs(ssp_of):
-    """The three Table 9 loops, 250 s each, under bench_hypothesis.ssv: run once."""
+    """The three Table 9 loops, 250 s each, under bench_hypothesis.ssv (+ its PI companion
+    on the two PI loops): run once."""
     from harness.calibration.references import run_loops
 
     return run_loops(ssp_of)
@@ -157,15 +158,23 @@ def test_hypothesis_set_meets_the_factor_2_overshoot_and_steady_state_lines(hypo
         assert met, f"{line}: {have} / {need}"
 
 
-#: docs/calibration.md: 13 of the 24 times within +-30 % (15 needed), and why not more
-DOCUMENTED_WITHIN_30 = 13
-
-
-def test_hypothesis_set_reaches_the_documented_count_within_30_percent(hypothesis_runs):
+def test_hypothesis_set_meets_the_line_within_30_percent(hypothesis_runs):
     have, need, met = _verdict(hypothesis_runs).lines["within +-30 %"]
-    assert (have, met) == (DOCUMENTED_WITHIN_30, False), (
-        f"{have} / {need} within +-30 %: update docs/calibration.md (and this number)"
-    )
+    assert met, f"{have} / {need} within +-30 %"
+
+
+def test_standby_current_is_what_the_strain_feedforward_asks_at_zero_strain():
+    """One source for 259.5 mA: the PI + FF's feed-forward (Kff times the inverse model's
+    heating branch) at the 0 % the wire starts at; the PI set starts its integrator there."""
+    from fmus.controllers.pi import PIFeedForward
+    from harness.calibration.sets import PI_SETS
+    from harness.ssp import ssv
+
+    inverse = ssv.read(PARAMETERS / "feedforward_strain_140MPa.ssv")
+    asked = PIFeedForward(inverse).feedforward(0.0)
+    standby = ssv.read(HYPOTHESIS)["wire.standby_current"]
+    assert standby == pytest.approx(asked, abs=0.05)
+    assert ssv.read(PI_SETS["hypothesis"]) == {"controller.integrator_start": standby}
 
 
 def test_hypothesis_runs_reproduce_their_committed_references(hypothesis_runs):
@@ -180,7 +189,7 @@ def test_physical_calibration_does_not_reach_the_factor_2_line(ssp_of):
     and settling times after the first step are several times too fast."""
     from harness.calibration.references import run_loops
 
-    verdict = _verdict(run_loops(ssp_of, ssv_file=PHYSICAL))
+    verdict = _verdict(run_loops(ssp_of, files_of=lambda loop: [PHYSICAL]))
     have, need, met = verdict.lines["within a factor 2"]
     assert not met and have < need
 

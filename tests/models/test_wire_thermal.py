@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from fmus._runtime import ModelError
+from fmus._runtime import ModelError, ParameterError
 from fmus.sma_wire.model import BIAS_SPRING, DEFAULTS, SmaWire
 from fmus.sma_wire.slave import VARIABLES
 from harness.analysis.characterisation import model_ramp, summary
@@ -100,3 +100,57 @@ def test_every_thermal_parameter_declares_its_physical_range():
     for name, (low, high) in THERMAL_RANGES.items():
         assert (table[name].min, table[name].max) == (low, high)
         assert low <= DEFAULTS[name] <= high
+
+
+# --- standby_current: the wire starts settled under the bench's standby current ----------
+
+
+@pytest.mark.parametrize("thermal", [False, True], ids=["current model", "thermal model"])
+def test_a_wire_started_at_its_standby_current_stays_where_it_is_while_that_current_holds(
+    thermal,
+):
+    """Settled means steady: holding the standby current moves neither the temperature nor
+    the strain, and the strain is reported from the starting position (0)."""
+    params = {**(THERMAL if thermal else {}), "standby_current": 259.5}
+    wire = SmaWire(params)
+    start = wire.outputs(259.5)
+    assert start["strain"] == 0.0
+    for _ in range(300):  # 30 s
+        out = wire.step({"current": 259.5}, 0.1)
+    assert out["temperature"] == pytest.approx(start["temperature"], abs=1e-6)
+    assert abs(out["strain"]) < 1e-9
+
+
+def test_standby_temperature_is_the_steady_heat_balance_of_that_current():
+    """Starting settled equals heating from ambient for a long time at the same current."""
+    settled = SmaWire({**THERMAL, "standby_current": 200.0})
+    heated = SmaWire(THERMAL)
+    for _ in range(600):  # 60 s: many thermal time constants
+        heated.step({"current": 200.0}, 0.1)
+    assert settled.temperature > THERMAL.get("T_amb", DEFAULTS["T_amb"]) + 10.0
+    assert settled.temperature == pytest.approx(heated.temperature, abs=1e-6)
+    assert settled.x == pytest.approx(heated.x, abs=1e-9)
+
+
+def test_a_wire_heated_from_standby_contracts_sooner_than_one_from_ambient():
+    def strain_after(params: dict, seconds: float = 2.0) -> float:
+        wire = SmaWire({**THERMAL, **params})
+        for _ in range(round(seconds / 0.01)):
+            out = wire.step({"current": 500.0}, 0.01)
+        return out["strain"]
+
+    assert strain_after({"standby_current": 259.5}) > strain_after({}) + 0.1
+
+
+def test_standby_current_without_a_steady_state_or_below_zero_is_refused():
+    with pytest.raises(ParameterError, match="standby_current = -1"):
+        SmaWire({**THERMAL, "standby_current": -1.0})
+    with pytest.raises(ParameterError, match="no steady temperature"):
+        SmaWire({**THERMAL, "standby_current": 5000.0})
+
+
+def test_a_standby_current_that_transforms_the_wire_is_logged():
+    messages: list[str] = []
+    wire = SmaWire({**THERMAL, "standby_current": 400.0}, log=messages.append)
+    assert wire.x > 0.01
+    assert any("starts partly transformed" in m for m in messages)
