@@ -40,7 +40,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub) -> None:
-    from harness.interop.tools import TOOLS
+    from harness.interop import TOOLS
 
     p = sub.add_parser(
         "export",

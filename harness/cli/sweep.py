@@ -246,7 +246,7 @@ def _loop_arguments(p) -> None:
 
 
 def add_parser(sub) -> None:
-    from harness.references.regression import ATOL_OF_SPAN, RTOL
+    from harness.references.tolerance import ATOL_OF_SPAN, RTOL
 
     p = sub.add_parser("sweep", help="run an SSP loop over a parameter grid or sample table")
     p.add_argument("ssp", help="a .ssp file, an unpacked SSP folder, or a catalogue name")

@@ -9,3 +9,7 @@
 
 Nothing here is imported by the master or the catalogue: the arrows point into them only.
 """
+
+#: the third-party masters `tools` runs (here so that the command line lists them without
+#: importing the runners and pandas)
+TOOLS = ("libcosim", "ecos", "fmpy-ssp", "container-fmpy", "container-c-host")

@@ -35,9 +35,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from harness.interop import TOOLS
 from harness.ssp.ssd import System, parse
-
-TOOLS = ("libcosim", "ecos", "fmpy-ssp", "container-fmpy", "container-c-host")
 
 #: what a user installs for each tool
 INSTALL = {

@@ -31,11 +31,10 @@ import pandas as pd
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from harness.common.atomic import PairError, check_pair, save_figure, write_pair, write_text
+from harness.references.tolerance import ATOL_OF_SPAN, RTOL
 
 FORMAT = "sma-cosim reference 1"
 MAX_ROWS = 1000  # intervals, so at most 1001 rows
-RTOL = 1e-3
-ATOL_OF_SPAN = 1e-3
 EXTRA_SIGNALS = ("wire.strain", "daq.strain")
 
 

@@ -84,3 +84,21 @@ def test_a_catalogue_name_uses_a_dist_the_user_built_in_another_folder(
     shutil.copytree(ssp_dir, tmp_path / "dist" / "ssp")
     assert main(["run", "strain_pi_ki55", "--stop", "1"]) == 0
     assert "strain_pi_ki55: gauss-seidel" in capsys.readouterr().out
+
+
+def test_the_command_line_parses_its_arguments_before_importing_pandas_or_scipy():
+    """`sma-cosim --help` and a usage error answer at once: building the parser (every
+    command's options) imports neither the analysis stack nor the runners."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from harness.cli.main import make_parser\n"
+        "make_parser()\n"
+        "heavy = sorted(m for m in ('pandas', 'scipy', 'matplotlib') if m in sys.modules)\n"
+        "print(','.join(heavy))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == ""
