@@ -28,7 +28,7 @@ from typing import Any
 from .._runtime import Model, ParameterError, with_defaults
 from .._runtime.sampling import SampleClock
 from .filters import butter_lowpass, filter_step, settle
-from .noise import GaussianNoise
+from .noise import GaussianNoise, normals
 
 DEFAULTS: dict[str, Any] = {
     "wire_length": 100.0,  # mm
@@ -105,29 +105,18 @@ class Acquisition(Model):
         self.held["resistance"] = self.last_resistance
         self.clipped = []
 
+    # The state's containers are replaced, never changed in place (a sample builds new
+    # registers and held values; a clipped channel makes a new list), so the rollback
+    # snapshot before every step is the Model's: the values themselves, nothing copied.
     def snapshot(self) -> tuple:
-        """Shallow copies are enough: a sample replaces these values, except the filter
-        registers, updated in place, the held values, set in place, and the clipped-channel
-        list, appended to."""
-        return (
-            self._state_values(self),
-            {k: z[:] for k, z in self.registers.items()},
-            dict(self.held),
-            self.clipped[:],
-        )
-
-    def restore(self, snapshot: tuple) -> None:
-        values, registers, held, clipped = snapshot
-        for name, value in zip(self.state_fields, values, strict=True):
-            setattr(self, name, value)
-        self.registers, self.held, self.clipped = registers, held, clipped
+        return self._state_values(self)
 
     def _convert(self, channel: str, volts: float) -> float:
         lsb, half = self._adc[channel]
         code = round(volts / lsb)
         if code >= half or code < -half:
             if channel not in self.clipped:
-                self.clipped.append(channel)
+                self.clipped = [*self.clipped, channel]
                 self.warn(
                     f"ADC channel {channel} clipped at +-{self.params[f'range_{channel}']} V; "
                     "raise its range (or the voltage divider)"
@@ -135,46 +124,60 @@ class Acquisition(Model):
             code = max(-half, min(half - 1, code))
         return code * lsb
 
-    def _sample(self, inputs: Mapping[str, float], noise: GaussianNoise) -> None:
+    def _sample(self, inputs: Mapping[str, float]) -> None:
         shunt, divider, lvdt_gain, noise_rms, min_current = self._front
         shunt_v = inputs["wire_current"] * 1e-3 * shunt
         wire_v = inputs["wire_voltage"] / divider
         lvdt_v = inputs["wire_displacement"] * lvdt_gain
         if noise_rms is not None:
-            wire_v += noise_rms[0] * noise.gauss()
-            shunt_v += noise_rms[1] * noise.gauss()
-            lvdt_v += noise_rms[2] * noise.gauss()
+            (g1, g2, g3), self.rng_state, self.rng_spare = normals(
+                self.rng_state, self.rng_spare, 3
+            )
+            wire_v += noise_rms[0] * g1
+            shunt_v += noise_rms[1] * g2
+            lvdt_v += noise_rms[2] * g3
         volts = self._convert("voltage", wire_v) * divider
         amps = self._convert("shunt", shunt_v) / shunt
         millimetres = self._convert("lvdt", lvdt_v) / lvdt_gain
-        held = self.held
         if abs(amps) * 1e3 >= min_current:
             resistance = volts / amps
         elif self.started:
             # V/I is noise at this current: hold the filtered value (feeding the filter its
             # own output keeps it there), not one noisy sample
-            resistance = held["resistance"]
+            resistance = self.held["resistance"]
         else:
             resistance = self.last_resistance  # resistance_start until the first valid one
         self.last_resistance = resistance
         raw = (resistance, volts * amps, millimetres, amps * 1e3, volts)  # CHANNELS' order
-        b, a, registers = self._b, self._a, self.registers
-        if not self.started:
+        b, a = self._b, self._a
+        registers = (
+            self.registers
+            if self.started
+            else {name: settle(b, a, x) for name, x in zip(CHANNELS, raw, strict=True)}
+        )
+        new_registers, held = {}, {}
+        if len(b) == 4:  # the default order 3, unrolled: filter_step's operations in order
+            b0, b1, b2, b3 = b
+            _, a1, a2, a3 = a
             for name, x in zip(CHANNELS, raw, strict=True):
-                registers[name] = settle(b, a, x)
-        for name, x in zip(CHANNELS, raw, strict=True):
-            held[name] = filter_step(b, a, registers[name], x)
+                z0, z1, z2 = registers[name]
+                y = b0 * x + z0
+                new_registers[name] = [b1 * x - a1 * y + z1, b2 * x - a2 * y + z2, b3 * x - a3 * y]
+                held[name] = y
+        else:
+            for name, x in zip(CHANNELS, raw, strict=True):
+                z = registers[name][:]
+                held[name] = filter_step(b, a, z, x)
+                new_registers[name] = z
         if not self.started:
             self.origin = held["displacement"]
             self.started = True
         held["resistance_raw"] = resistance
+        self.registers, self.held = new_registers, held
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
         if dt > 0.0:
-            noise = GaussianNoise(0)
-            noise.state, noise.spare = self.rng_state, self.rng_spare
-            self._clock.advance(self, dt, lambda: self._sample(inputs, noise))
-            self.rng_state, self.rng_spare = noise.state, noise.spare
+            self._clock.advance(self, dt, lambda: self._sample(inputs))
         return self.outputs()
 
     def outputs(self) -> dict[str, float]:

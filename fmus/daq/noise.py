@@ -29,3 +29,29 @@ class GaussianNoise:
         angle = 2.0 * math.pi * self._uniform()
         self.spare = radius * math.sin(angle)
         return radius * math.cos(angle)
+
+
+def normals(state: int, spare: float | None, n: int) -> tuple[list[float], int, float | None]:
+    """n deviates of `GaussianNoise.gauss` from (state, spare) and the state after them, in
+    local variables: the same numbers, for the DAQ's hot path (three per sample)."""
+    out: list[float] = []
+    for _ in range(n):
+        if spare is not None:
+            out.append(spare)
+            spare = None
+            continue
+        state = (state + 0x9E3779B97F4A7C15) & _MASK
+        z = ((state ^ (state >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+        z ^= z >> 31
+        u1 = ((z >> 11) + 1) * (1.0 / 9007199254740992.0)
+        state = (state + 0x9E3779B97F4A7C15) & _MASK
+        z = ((state ^ (state >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+        z ^= z >> 31
+        u2 = ((z >> 11) + 1) * (1.0 / 9007199254740992.0)
+        radius = math.sqrt(-2.0 * math.log(u1))
+        angle = 2.0 * math.pi * u2
+        spare = radius * math.sin(angle)
+        out.append(radius * math.cos(angle))
+    return out, state, spare
