@@ -33,8 +33,9 @@ def files_for(set_name: str, loop: str) -> list[Path]:
     """The SSV files of a set for one loop, in the order they apply (later ones win)."""
     path = SETS[set_name]
     files = [path] if path else []
-    if "strain_narma" in loop and set_name in NARMA_SETS:
-        files.append(NARMA_SETS[set_name])
+    narma = NARMA_SETS.get(set_name)
+    if "strain_narma" in loop and narma is not None and narma.is_file():  # (not before training)
+        files.append(narma)
     if set_name in PI_SETS and controller_fmu(loop) == "PI":
         files.append(PI_SETS[set_name])
     return files

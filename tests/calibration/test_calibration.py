@@ -237,3 +237,14 @@ def test_narma_set_is_the_hypothesis_bench_with_weights_retrained_on_it():
     assert weights == weights_for("bench_hypothesis")
     trained = load_weights(weights, "strain")  # a strain weight file the FMU resolves
     assert trained.feedback == "strain"
+
+
+def test_the_hypothesis_companions_go_to_the_loops_whose_controller_needs_them():
+    from harness.calibration.sets import NARMA_SETS, PI_SETS, hypothesis_files
+
+    base = [HYPOTHESIS]
+    assert hypothesis_files("strain_pi_ki55") == [*base, PI_SETS["hypothesis"]]
+    assert hypothesis_files("resistance_pi_ki70") == [*base, PI_SETS["hypothesis"]]
+    assert hypothesis_files("strain_piff") == base  # its feed-forward is its standby start
+    assert hypothesis_files("strain_narma") == [*base, NARMA_SETS["hypothesis"]]
+    assert hypothesis_files("characterisation") == base
