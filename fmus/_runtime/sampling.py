@@ -12,7 +12,6 @@ logged, instead of looping for hours.
 """
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 from .model import ModelError
@@ -44,12 +43,13 @@ class SampleClock:
             count += 1
         return count
 
-    def advance(self, owner: Any, dt: float, take: Callable[[], object]) -> None:
-        """Take the samples due in the owner's step [elapsed, elapsed + dt), then move its
-        clock on: `take()` once per sample, `owner.samples` and `owner.elapsed` updated."""
+    def take(self, owner: Any, dt: float) -> int:
+        """Move the owner's clock over its step [elapsed, elapsed + dt) and return how many
+        samples are due in it, for the owner to take in a loop (no callback per sample:
+        this is every sampled FMU's hot path). A refused step raises before any change."""
         if dt <= 0.0:
-            return
-        for _ in range(self.due(owner.samples, owner.elapsed, dt)):
-            take()
-            owner.samples += 1
+            return 0
+        count = self.due(owner.samples, owner.elapsed, dt)
+        owner.samples += count
         owner.elapsed += dt
+        return count

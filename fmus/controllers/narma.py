@@ -273,9 +273,8 @@ class NarmaL2(Model):
         return self.output
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
-        self._clock.advance(
-            self, dt, lambda: self.control(inputs["command"], inputs["measurement"])
-        )
+        for _ in range(self._clock.take(self, dt)):
+            self.control(inputs["command"], inputs["measurement"])
         return {
             "current_command": self.output,
             "f_prediction": self.f_value,

@@ -102,9 +102,8 @@ class PIController(Model):
         return self.output
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
-        self._clock.advance(
-            self, dt, lambda: self.control(inputs["command"], inputs["measurement"])
-        )
+        for _ in range(self._clock.take(self, dt)):
+            self.control(inputs["command"], inputs["measurement"])
         return {"current_command": self.output, "integrator": self.integrator}
 
 

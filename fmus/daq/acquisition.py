@@ -176,8 +176,8 @@ class Acquisition(Model):
         self.registers, self.held = new_registers, held
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
-        if dt > 0.0:
-            self._clock.advance(self, dt, lambda: self._sample(inputs))
+        for _ in range(self._clock.take(self, dt)):
+            self._sample(inputs)
         return self.outputs()
 
     def outputs(self) -> dict[str, float]:
