@@ -142,6 +142,17 @@ FIGURES: dict[str, Figure] = {
             "sweep_strain_pi_ki55.png",
         ),
         Figure(
+            "table9_acceptance",
+            (
+                "python3",
+                "-m",
+                "harness.calibration.table9_figure",
+                "dist/ssp",
+                "table9_acceptance.png",
+            ),
+            "table9_acceptance.png",
+        ),
+        Figure(
             "ambient_temperature",
             (
                 "python3",

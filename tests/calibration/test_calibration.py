@@ -248,3 +248,12 @@ def test_the_hypothesis_companions_go_to_the_loops_whose_controller_needs_them()
     assert hypothesis_files("strain_piff") == base  # its feed-forward is its standby start
     assert hypothesis_files("strain_narma") == [*base, NARMA_SETS["hypothesis"]]
     assert hypothesis_files("characterisation") == base
+
+
+def test_the_table9_figure_draws_a_panel_per_set_from_the_runs(hypothesis_runs, tmp_path):
+    from harness.calibration.table9_figure import plot
+
+    metrics = {loop: loop_metrics(result) for loop, result in hypothesis_runs.items()}
+    png = tmp_path / "table9.png"
+    plot({"hypothesis": metrics, "copy": metrics}, png)
+    assert png.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
