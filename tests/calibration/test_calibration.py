@@ -34,6 +34,22 @@ def _metric_targets(result: pd.DataFrame, path) -> None:
     pd.DataFrame(rows, columns=["loop", "step", "metric", "value"]).to_csv(path, index=False)
 
 
+def _fit(ssp_of, parameter: str, out, max_evaluations: int, **targets):
+    """A quiet calibration of one parameter of LOOP on the thermal wire up to STOP."""
+    return calibrate(
+        [LOOP],
+        [parameter],
+        out=out,
+        ssv_files=(THERMAL,),
+        stop=STOP,
+        max_evaluations=max_evaluations,
+        ssp_of=ssp_of,
+        plots=False,
+        log=lambda _m: None,
+        **targets,
+    )
+
+
 H_CONV = 70.0  # W/(m2 K), the "unknown" convection coefficient of the metric targets
 
 
@@ -43,22 +59,14 @@ def h_conv_fit(ssp_of, tmp_path_factory):
     evaluations (a budget cut stands for a kill: the same deterministic path, stopped
     early) and rerun with the full budget: what each finished, and the cache between."""
     folder = tmp_path_factory.mktemp("h_conv")
-    _metric_targets(_truth(ssp_of, {"wire.h_conv": H_CONV}), folder / "targets.csv")
-    options = dict(
-        metrics=folder / "targets.csv",
-        out=folder / "out",
-        ssv_files=(THERMAL,),
-        stop=STOP,
-        ssp_of=ssp_of,
-        plots=False,
-        log=lambda _m: None,
-    )
-    cache = folder / "out" / "cache" / LOOP / "points"
-    calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=4, **options)
+    out, parameter, targets = folder / "out", "wire.h_conv=60:120:95", folder / "targets.csv"
+    _metric_targets(_truth(ssp_of, {"wire.h_conv": H_CONV}), targets)
+    cache = out / "cache" / LOOP / "points"
+    _fit(ssp_of, parameter, out, 4, metrics=targets)
     first = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    result = calibrate([LOOP], ["wire.h_conv=60:120:95"], max_evaluations=40, **options)
+    result = _fit(ssp_of, parameter, out, 40, metrics=targets)
     second = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
-    return result, folder / "out", first, second
+    return result, out, first, second
 
 
 def test_step_metric_targets_recover_a_perturbed_convection_coefficient(h_conv_fit):
@@ -82,18 +90,8 @@ def test_time_series_target_recovers_a_perturbed_heat_capacity(ssp_of, tmp_path)
     result = _truth(ssp_of, {"wire.specific_heat": truth})
     measured = result.loc[::50, ["time", "wire.strain"]]  # every 0.5 s, as a DAQ export
     measured.to_csv(tmp_path / "measured.csv", index=False)
-    fitted = calibrate(
-        [LOOP],
-        ["wire.specific_heat=450:840:800"],
-        series=[(LOOP, tmp_path / "measured.csv", 1.0)],
-        out=tmp_path / "out",
-        ssv_files=(THERMAL,),
-        stop=STOP,
-        max_evaluations=40,
-        ssp_of=ssp_of,
-        plots=False,
-        log=lambda _m: None,
-    )
+    series = [(LOOP, tmp_path / "measured.csv", 1.0)]
+    fitted = _fit(ssp_of, "wire.specific_heat=450:840:800", tmp_path / "out", 40, series=series)
     assert fitted.values["wire.specific_heat"] == pytest.approx(truth, rel=0.05)
 
 
