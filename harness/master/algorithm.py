@@ -26,22 +26,23 @@ Order of work, each step failing with one line that names file, element or value
 """
 
 import contextlib
+import functools
 import math
 import tempfile
 import time as _time
 import zipfile
 import zlib
-from ctypes import CDLL, c_double, c_size_t, c_uint, c_void_p
+from ctypes import CDLL, addressof, byref, c_double, c_size_t, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from fmpy import read_model_description
 
 from fmus._runtime.units import UNITS
 from harness.common import bounds
-from harness.master.fmi_host import FmuCallError, SlaveInstance
+from harness.master import stepper
+from harness.master.fmi_host import FmuCallError, SlaveInstance, model_description
 from harness.ssp import ssd as ssd_mod
 from harness.ssp import ssv
 
@@ -207,6 +208,22 @@ def _coerce(value, var, where: str):
     return str(value)
 
 
+@functools.cache
+def _versions() -> dict[str, str | None]:
+    """The versions a result records, looked up once per process (a lookup reads the
+    installed packages' metadata: a tenth of a short run)."""
+    import platform
+    from importlib.metadata import version
+
+    def v(name):
+        with contextlib.suppress(Exception):
+            return version(name)
+        return None
+
+    names = ("sma-cosim", "fmpy", "pythonfmu", "numpy", "pandas")
+    return {"python": platform.python_version(), **{name: v(name) for name in names}}
+
+
 class Simulation:
     """A checked, parameterised system ready to run (instantiation happens in `run`)."""
 
@@ -245,7 +262,7 @@ class Simulation:
             where = f"{self.where}: component {comp.name}"
             path = package.resolve(comp.source, where)
             self.fmu_paths[comp.name] = path
-            md = read_model_description(str(path))
+            md = model_description(path)
             variables = {v.name: v for v in md.modelVariables}
             self.descriptions[comp.name] = variables
             for c in comp.connectors:
@@ -506,6 +523,74 @@ class Simulation:
             self._read_outputs(unit, 0.0)
         self._fill_inputs(units.values())
         table[0] = row
+        kernel = stepper.kernel()
+        started = _time.perf_counter()
+        if kernel is None:
+            self._step_in_python(order, row, table, n_steps, progress)
+        else:
+            self._step_in_c(kernel, order, row, table, n_steps, progress)
+        elapsed = _time.perf_counter() - started
+        h = self.step
+        frame = pd.DataFrame(table, columns=columns)
+        frame.insert(0, "time", self.start + h * np.arange(n_steps + 1))
+        if self.record:
+            missing = [c for c in self.record if c not in frame.columns]
+            if missing:
+                raise MasterError(f"--record: unknown connector(s) {', '.join(missing)}")
+            frame = frame[["time", *self.record]]
+        frame.attrs.update(self.metadata(elapsed))
+        frame.attrs["stepper"] = "Python" if kernel is None else "C"
+        frame.attrs["units"] = self.units_of(frame.columns)
+        return frame
+
+    def _step_in_c(self, kernel, order, row, table, n_steps, progress) -> None:
+        """stepper.c's loop, in chunks ending where the Python loop reports progress
+        (after steps 0, 1000, 2000, ... and the last), so that progress is reported alike
+        and a signal is handled within a chunk's time."""
+        base = row.ctypes.data
+        units = (stepper.Unit * len(order))()
+        links = []
+        for plain, unit in zip(units, order, strict=True):
+            ins = (addressof(unit.input_values) - base) // 8
+            first = len(links)
+            for i, source in enumerate(unit.sources):
+                if source is not None:
+                    src, index, factor, offset = source
+                    at = (addressof(src.output_values) - base) // 8 + index
+                    links.append(stepper.Link(ins + i, at, factor, offset))
+            plain.component = unit.handle.value
+            plain.set_real, plain.do_step, plain.get_real = (
+                cast(f, c_void_p).value for f in (unit.set_real, unit.do_step, unit.get_real)
+            )
+            plain.in_vrs, plain.n_in = addressof(unit.input_vrs), len(unit.inputs)
+            plain.ins = addressof(unit.input_values)
+            plain.out_vrs, plain.n_out = addressof(unit.output_vrs), len(unit.outputs)
+            plain.outs = addressof(unit.output_values)
+            plain.first_link, plain.n_links = first, len(links) - first
+        links = (stepper.Link * max(len(links), 1))(*links)
+        failure = stepper.Failure()
+        jacobi = int(self.algorithm == "jacobi")
+        first = 0
+        while first < n_steps:
+            end = min(n_steps, 1 if first == 0 else first + 1000)
+            status = kernel(
+                *(units, len(order), links, base, row.size, table.ctypes.data),
+                *(first, end, self.start, self.step, jacobi, byref(failure)),
+            )
+            if status > 1:
+                t = self.start + failure.step * self.step
+                call = stepper.CALLS[failure.call]
+                if failure.call == 2:
+                    call += f" at t = {t:.6g} s"
+                elif failure.call == 3:
+                    call += f" at t = {t + self.step:.6g} s"
+                self._fail(order[failure.unit], call, status)
+            first = end
+            if progress is not None:
+                progress(end, n_steps)
+
+    def _step_in_python(self, order, row, table, n_steps, progress) -> None:
+        """The stepping loop without a C compiler: stepper.c's operations, in Python."""
         h = self.step
         jacobi = self.algorithm == "jacobi"
         # Gauss-Seidel's inner loop, unrolled per unit: its cost is most of the master's
@@ -523,7 +608,6 @@ class Simulation:
             )
             for unit in order
         ]
-        started = _time.perf_counter()
         step = c_double(h)
         for k in range(n_steps):
             t = self.start + k * h
@@ -560,17 +644,6 @@ class Simulation:
             table[k + 1] = row
             if progress is not None and (k % 1000 == 0 or k == n_steps - 1):
                 progress(k + 1, n_steps)
-        elapsed = _time.perf_counter() - started
-        frame = pd.DataFrame(table, columns=columns)
-        frame.insert(0, "time", self.start + h * np.arange(n_steps + 1))
-        if self.record:
-            missing = [c for c in self.record if c not in frame.columns]
-            if missing:
-                raise MasterError(f"--record: unknown connector(s) {', '.join(missing)}")
-            frame = frame[["time", *self.record]]
-        frame.attrs.update(self.metadata(elapsed))
-        frame.attrs["units"] = self.units_of(frame.columns)
-        return frame
 
     def units_of(self, columns) -> dict[str, str]:
         """`component.variable` -> the FMU's declared unit, for the columns that have one
@@ -612,14 +685,6 @@ class Simulation:
         raise MasterError(f"component {unit.name}: {call} returned {label}: {detail}")
 
     def metadata(self, elapsed: float | None = None) -> dict:
-        import platform
-        from importlib.metadata import version
-
-        def v(name):
-            with contextlib.suppress(Exception):
-                return version(name)
-            return None
-
         return {
             "ssp": str(self.package.path),
             "system": self.name,
@@ -630,14 +695,7 @@ class Simulation:
             "order": list(self.order),
             "connections": [c.label() for c, _, _ in self.connections],
             "parameters": {c: dict(p) for c, p in self.parameters.items()},
-            "versions": {
-                "python": platform.python_version(),
-                "sma-cosim": v("sma-cosim"),
-                "fmpy": v("fmpy"),
-                "pythonfmu": v("pythonfmu"),
-                "numpy": v("numpy"),
-                "pandas": v("pandas"),
-            },
+            "versions": dict(_versions()),
             **({"wall_time_s": elapsed} if elapsed is not None else {}),
         }
 

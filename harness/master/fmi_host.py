@@ -15,7 +15,9 @@ same permanent dispatcher and is told apart by its `componentEnvironment`, and
 """
 
 import contextlib
+import functools
 import itertools
+import os
 import shutil
 from ctypes import byref, c_void_p
 from pathlib import Path
@@ -62,6 +64,19 @@ def rearm_logger_proxy() -> None:
     _callbacks(0)
 
 
+@functools.lru_cache(maxsize=64)
+def _description(path: str, _identity: tuple):
+    return read_model_description(path)
+
+
+def model_description(fmu: Path | str):
+    """fmpy's model description of `fmu`, parsed once per file version: a run reads each
+    FMU's twice (the master's checks, then the instance), a sweep once per point. Keyed by
+    the file's inode, size and modification time, so a replaced FMU is read again."""
+    status = os.stat(fmu)
+    return _description(str(fmu), (status.st_ino, status.st_size, status.st_mtime_ns))
+
+
 class FmuCallError(RuntimeError):
     """An FMI call returned a non-OK status; the message is the FMU's own, if it gave one."""
 
@@ -82,7 +97,7 @@ class SlaveInstance:
         echo: bool = False,
     ) -> None:
         self.fmu = Path(fmu)
-        self.description = read_model_description(str(fmu))
+        self.description = model_description(fmu)
         self._owns_unzip_dir = unzip_dir is None  # then close() removes the extraction
         self.unzip_dir = unzip_dir or extract(str(fmu))
         self.variables = {v.name: v for v in self.description.modelVariables}

@@ -203,3 +203,18 @@ def test_initialisation_gives_each_connected_input_its_sources_initial_output(
     first, second = result.iloc[0], result.iloc[1]
     assert first["map.input"] == first["command.command"] == second["command.command"] == 1.5
     assert first["map.output"] == second["map.output"] != 0.0
+
+
+def test_an_fmu_is_described_once_per_file_version(fmu_dir, tmp_path):
+    import os
+
+    from harness.master.fmi_host import model_description
+
+    fmu = tmp_path / "x.fmu"
+    shutil.copy(fmu_dir / "SmaWire.fmu", fmu)
+    first = model_description(fmu)
+    assert model_description(fmu) is first  # the master's check and the instance share it
+    shutil.copy(fmu_dir / "CommandMap.fmu", tmp_path / "new.fmu")
+    os.replace(tmp_path / "new.fmu", fmu)
+    assert first.modelName == "SmaWire"
+    assert model_description(fmu).modelName == "CommandMap"
