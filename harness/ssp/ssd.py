@@ -8,7 +8,8 @@ Conventions of this project's SSDs (all standard SSP 1.0; tools may ignore annot
   component's inline parameter set bears the system's name, so a master that applies one
   named set across all components (ecos: `init(parameter_set=<system name>)`) gets them all;
 - `ssd:DefaultExperiment` gives start and stop time and carries two annotations: the Open
-  Simulation Platform's (`osp:FixedStepAlgorithm baseStepSize`, read by libcosim) and ours
+  Simulation Platform's (`osp:FixedStepAlgorithm baseStepSize numWorkerThreads="0"`, read by
+  libcosim, which then steps the FMUs in its calling thread) and ours
   (`sma:Master` with the algorithm, step and component order of harness.master.algorithm);
 - load variants and other overrides are parameter sets bound at system level, whose names
   are `component.parameter`.
@@ -204,8 +205,13 @@ def to_xml(system: System) -> bytes:
     annotations = etree.SubElement(experiment, _q("ssd", "Annotations"))
     osp = etree.SubElement(annotations, _q("ssc", "Annotation"), type=OSP_ANNOTATION)
     algorithm = etree.SubElement(osp, f"{{{NS['osp']}}}Algorithm")
+    # numWorkerThreads 0: libcosim steps the FMUs in the calling thread. Ours share one
+    # Python interpreter, so its worker threads could only hand the GIL to one another
     etree.SubElement(
-        algorithm, f"{{{NS['osp']}}}FixedStepAlgorithm", baseStepSize=repr(system.step_size)
+        algorithm,
+        f"{{{NS['osp']}}}FixedStepAlgorithm",
+        baseStepSize=repr(system.step_size),
+        numWorkerThreads="0",
     )
     ours = etree.SubElement(annotations, _q("ssc", "Annotation"), type=SMA_ANNOTATION)
     master = etree.SubElement(

@@ -173,3 +173,32 @@ def test_outputs_read_in_initialisation_mode_are_the_initial_outputs(wire_fmu):
         after = fmu.get("resistance", "strain", "power")
     assert during == after
     assert during[2] > 0.0  # P = I^2 R at 300 mA
+
+
+def _threads_of_an_execution(ssp: Path) -> int:
+    """How many threads libcosim adds to a process when it loads `ssp` (its own process:
+    the count is of the whole process)."""
+    code = (
+        "import os, sys\n"
+        "from libcosimpy.CosimExecution import CosimExecution\n"
+        "before = len(os.listdir('/proc/self/task'))\n"
+        "execution = CosimExecution.from_ssp_file(sys.argv[1])\n"
+        "assert execution.simulate_until(10**8)\n"  # 0.1 s: every FMU has stepped
+        "print('added threads:', len(os.listdir('/proc/self/task')) - before)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(ssp)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    (line,) = [s for s in done.stdout.splitlines() if s.startswith("added threads:")]
+    return int(line.split(":")[1])
+
+
+def test_libcosim_steps_our_fmus_in_its_calling_thread(ssp_dir, tmp_path):
+    # the SSDs ask for no worker threads (numWorkerThreads="0"): the FMUs share one Python
+    # interpreter, so workers could only pass its GIL around; without the attribute
+    # libcosim starts a pool of them
+    ours = ssp_dir / "strain_pi_ki55.ssp"
+    pooled = _rewritten(ours, tmp_path / "pooled.ssp", b' numWorkerThreads="0"', b"")
+    assert _threads_of_an_execution(ours) == 0
+    assert _threads_of_an_execution(pooled) > 0
