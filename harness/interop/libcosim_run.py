@@ -72,8 +72,9 @@ def _check_initialisation(ssp: Path) -> None:
 
     libcosim (as libcosimpy 0.0.6 ships it) throws from a worker thread when an FMU's
     fmi2ExitInitializationMode returns fmi2Error, and the process ends in std::terminate
-    (SIGABRT), whatever the caller catches. A bad parameter therefore becomes a
-    LibcosimError naming the component and the FMU's reason, and libcosim never sees it.
+    (SIGABRT), whatever the caller catches. Our SSDs ask for no worker threads, but an SSD
+    may not: a bad parameter therefore becomes a LibcosimError naming the component and the
+    FMU's reason, and libcosim never sees it.
     """
     from harness.master import algorithm as master
 

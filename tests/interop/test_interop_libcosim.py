@@ -202,3 +202,35 @@ def test_libcosim_steps_our_fmus_in_its_calling_thread(ssp_dir, tmp_path):
     pooled = _rewritten(ours, tmp_path / "pooled.ssp", b' numWorkerThreads="0"', b"")
     assert _threads_of_an_execution(ours) == 0
     assert _threads_of_an_execution(pooled) > 0
+
+
+def test_a_plain_libcosim_program_gets_an_fmus_initialisation_error_as_a_failed_run(
+    ssp_dir, tmp_path
+):
+    # in libcosim's calling thread the error comes back from simulate_until; on one of its
+    # worker threads (an SSD without numWorkerThreads="0") it ends the process
+    bad = _rewritten(
+        ssp_dir / "strain_pi_ki55.ssp",
+        tmp_path / "bad.ssp",
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
+        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
+    )
+    pooled = _rewritten(bad, tmp_path / "pooled.ssp", b' numWorkerThreads="0"', b"")
+    code = (
+        "import sys\n"
+        "from libcosimpy._internal import get_last_error_message\n"
+        "from libcosimpy.CosimExecution import CosimExecution\n"
+        "execution = CosimExecution.from_ssp_file(sys.argv[1])\n"
+        "print('simulated:', execution.simulate_until(10**9), get_last_error_message())\n"
+    )
+
+    def plain(ssp):
+        return subprocess.run(
+            [sys.executable, "-c", code, str(ssp)], capture_output=True, text=True, timeout=300
+        )
+
+    done = plain(bad)
+    assert done.returncode == 0, done.stderr
+    (line,) = [s for s in done.stdout.splitlines() if s.startswith("simulated:")]
+    assert line.startswith("simulated: False") and "mass = -1.0 kg" in line
+    assert plain(pooled).returncode == -6  # SIGABRT: std::terminate
