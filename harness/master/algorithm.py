@@ -208,6 +208,11 @@ def _coerce(value, var, where: str):
     return str(value)
 
 
+def _at(call: str, t: float) -> str:
+    """A stepping call named with the time it failed at, as errors print it."""
+    return f"{call} at t = {t:.6g} s"
+
+
 @functools.cache
 def _versions() -> dict[str, str | None]:
     """The versions a result records, looked up once per process (a lookup reads the
@@ -580,10 +585,10 @@ class Simulation:
             if status > 1:
                 t = self.start + failure.step * self.step
                 call = stepper.CALLS[failure.call]
-                if failure.call == 2:
-                    call += f" at t = {t:.6g} s"
-                elif failure.call == 3:
-                    call += f" at t = {t + self.step:.6g} s"
+                if failure.call == stepper.STEP:
+                    call = _at(call, t)
+                elif failure.call == stepper.GET:
+                    call = _at(call, t + self.step)
                 self._fail(order[failure.unit], call, status)
             first = end
             if progress is not None:
@@ -638,9 +643,9 @@ class Simulation:
                     if n_in.value and (status := set_real(c, in_vrs, n_in, ins)) > 1:
                         self._fail(unit, "fmi2SetReal", status)
                     if (status := do_step(c, now, step, 1)) > 1:
-                        self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
+                        self._fail(unit, _at("fmi2DoStep", t), status)
                     if n_out.value and (status := get_real(c, out_vrs, n_out, outs)) > 1:
-                        self._fail(unit, f"fmi2GetReal at t = {t + h:.6g} s", status)
+                        self._fail(unit, _at("fmi2GetReal", t + h), status)
             table[k + 1] = row
             if progress is not None and (k % 1000 == 0 or k == n_steps - 1):
                 progress(k + 1, n_steps)
@@ -671,13 +676,13 @@ class Simulation:
     def _do_step(self, unit, t, h) -> None:
         status = unit.do_step(unit.handle, c_double(t), c_double(h), 1)
         if status > 1:
-            self._fail(unit, f"fmi2DoStep at t = {t:.6g} s", status)
+            self._fail(unit, _at("fmi2DoStep", t), status)
 
     def _read_outputs(self, unit, t) -> None:
         if unit.outputs:
             status = unit.get_real(unit.handle, unit.output_vrs, unit.n_outputs, unit.output_values)
             if status > 1:
-                self._fail(unit, f"fmi2GetReal at t = {t:.6g} s", status)
+                self._fail(unit, _at("fmi2GetReal", t), status)
 
     def _fail(self, unit, call, status) -> None:
         label = _STATUS.get(status, str(status))

@@ -24,7 +24,8 @@ from harness.build import binary
 from harness.common.atomic import replacing
 
 SOURCE = Path(__file__).with_name("stepper.c")
-CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal"}  # stepper.c's SMA_SET, ...
+SET, STEP, GET = 1, 2, 3  # stepper.c's SMA_SET, SMA_STEP, SMA_GET
+CALLS = {SET: "fmi2SetReal", STEP: "fmi2DoStep", GET: "fmi2GetReal"}
 
 
 class Unit(Structure):
