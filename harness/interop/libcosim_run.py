@@ -58,13 +58,18 @@ def _samples(observer, slave: int, vr: int, count: int) -> tuple[np.ndarray, np.
         ],
         restype=c_int64,
     )
-    values = (c_double * count)()
-    steps = (c_int64 * count)()
-    times = (c_int64 * count)()
-    n = get(observer._CosimObserver__ptr, slave, vr, 0, count, values, steps, times)
+    values = np.empty(count)
+    steps = np.empty(count, dtype=np.int64)
+    times = np.empty(count, dtype=np.int64)
+    buffers = (  # filled in place: no list of Python floats in between
+        values.ctypes.data_as(POINTER(c_double)),
+        steps.ctypes.data_as(POINTER(c_int64)),
+        times.ctypes.data_as(POINTER(c_int64)),
+    )
+    n = get(observer._CosimObserver__ptr, slave, vr, 0, count, *buffers)
     if n < 0:
         raise LibcosimError(f"libcosim: no samples of variable {vr} of slave {slave}")
-    return np.array(times[:n], dtype=float) * 1e-9, np.array(values[:n])
+    return times[:n] * 1e-9, values[:n]
 
 
 def _check_initialisation(ssp: Path) -> None:
