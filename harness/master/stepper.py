@@ -109,7 +109,7 @@ def _load():
     target = cache_dir() / f"stepper-{key.hexdigest()[:16]}.so"
     try:
         return _bind(target)
-    except OSError:  # not built yet, or unloadable (truncated by a full disk): build it
+    except (OSError, AttributeError):  # not built, or unloadable (truncated): build it
         pass
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
