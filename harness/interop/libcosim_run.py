@@ -2,7 +2,8 @@
 
 libcosim is a third-party master: it reads the SSD itself (components, connections, the
 component-level parameter bindings and the `osp:FixedStepAlgorithm` annotation) and runs
-the FMUs in this Python process on its own worker threads. Its fixed-step algorithm steps
+the FMUs in this Python process, in its calling thread (our SSDs set numWorkerThreads="0").
+Its fixed-step algorithm steps
 every FMU from the outputs of the previous communication point (what our master calls
 Jacobi). The result has the layout of `harness.master.algorithm.run`: a `time` column and
 one column per Real input and output connector of the SSD, `component.connector`.

@@ -135,15 +135,20 @@ def _rewritten(source: Path, target: Path, old: bytes, new: bytes) -> Path:
     return target
 
 
-def test_an_fmu_failing_initialisation_is_an_error_naming_it_not_an_abort(ssp_dir, tmp_path):
-    # libcosim itself aborts the process on an fmi2Error from fmi2ExitInitializationMode
-    # (std::terminate from a worker thread): run() initialises each component first
-    bad = _rewritten(
-        ssp_dir / "strain_pi_ki55.ssp",
-        tmp_path / "bad.ssp",
+def _with_a_negative_mass(source: Path, target: Path) -> Path:
+    """A copy of `source` whose wire's mass (-1 kg) fails the FMU's initialisation."""
+    return _rewritten(
+        source,
+        target,
         b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
         b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
     )
+
+
+def test_an_fmu_failing_initialisation_is_an_error_naming_it_not_an_abort(ssp_dir, tmp_path):
+    # libcosim itself aborts the process on an fmi2Error from fmi2ExitInitializationMode
+    # (std::terminate from a worker thread): run() initialises each component first
+    bad = _with_a_negative_mass(ssp_dir / "strain_pi_ki55.ssp", tmp_path / "bad.ssp")
     with pytest.raises(LibcosimError, match=r"bad\.ssp: component wire: .*mass = -1\.0 kg"):
         run(bad, stop=1.0)
 
@@ -175,9 +180,18 @@ def test_outputs_read_in_initialisation_mode_are_the_initial_outputs(wire_fmu):
     assert during[2] > 0.0  # P = I^2 R at 300 mA
 
 
+def _in_a_libcosim_process(code: str, ssp: Path, marker: str):
+    """Run `code` (argv[1] = ssp) in a Python process of its own: (the process, the one
+    output line starting with `marker`, or None). libcosim prints its own lines too."""
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(ssp)], capture_output=True, text=True, timeout=300
+    )
+    lines = [s for s in done.stdout.splitlines() if s.startswith(marker)]
+    return done, (lines[0] if len(lines) == 1 else None)
+
+
 def _threads_of_an_execution(ssp: Path) -> int:
-    """How many threads libcosim adds to a process when it loads `ssp` (its own process:
-    the count is of the whole process)."""
+    """How many threads libcosim adds to a process when it loads and runs `ssp`."""
     code = (
         "import os, sys\n"
         "from libcosimpy.CosimExecution import CosimExecution\n"
@@ -186,11 +200,8 @@ def _threads_of_an_execution(ssp: Path) -> int:
         "assert execution.simulate_until(10**8)\n"  # 0.1 s: every FMU has stepped
         "print('added threads:', len(os.listdir('/proc/self/task')) - before)\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", code, str(ssp)], capture_output=True, text=True, timeout=300
-    )
-    assert done.returncode == 0, done.stderr
-    (line,) = [s for s in done.stdout.splitlines() if s.startswith("added threads:")]
+    done, line = _in_a_libcosim_process(code, ssp, "added threads:")
+    assert done.returncode == 0 and line is not None, done.stderr
     return int(line.split(":")[1])
 
 
@@ -209,12 +220,7 @@ def test_a_plain_libcosim_program_gets_an_fmus_initialisation_error_as_a_failed_
 ):
     # in libcosim's calling thread the error comes back from simulate_until; on one of its
     # worker threads (an SSD without numWorkerThreads="0") it ends the process
-    bad = _rewritten(
-        ssp_dir / "strain_pi_ki55.ssp",
-        tmp_path / "bad.ssp",
-        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="0.45"/>',
-        b'<ssv:Parameter name="mass">\n                    <ssv:Real value="-1.0"/>',
-    )
+    bad = _with_a_negative_mass(ssp_dir / "strain_pi_ki55.ssp", tmp_path / "bad.ssp")
     pooled = _rewritten(bad, tmp_path / "pooled.ssp", b' numWorkerThreads="0"', b"")
     code = (
         "import sys\n"
@@ -223,14 +229,8 @@ def test_a_plain_libcosim_program_gets_an_fmus_initialisation_error_as_a_failed_
         "execution = CosimExecution.from_ssp_file(sys.argv[1])\n"
         "print('simulated:', execution.simulate_until(10**9), get_last_error_message())\n"
     )
-
-    def plain(ssp):
-        return subprocess.run(
-            [sys.executable, "-c", code, str(ssp)], capture_output=True, text=True, timeout=300
-        )
-
-    done = plain(bad)
-    assert done.returncode == 0, done.stderr
-    (line,) = [s for s in done.stdout.splitlines() if s.startswith("simulated:")]
+    done, line = _in_a_libcosim_process(code, bad, "simulated:")
+    assert done.returncode == 0 and line is not None, done.stderr
     assert line.startswith("simulated: False") and "mass = -1.0 kg" in line
-    assert plain(pooled).returncode == -6  # SIGABRT: std::terminate
+    done, _ = _in_a_libcosim_process(code, pooled, "simulated:")
+    assert done.returncode == -6  # SIGABRT: std::terminate
