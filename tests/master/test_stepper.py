@@ -22,18 +22,16 @@ CASES = [  # a closed loop, a NARMA-L2 loop, the two-wire actuator, an open loop
 ]
 
 
-@pytest.fixture
-def in_python(monkeypatch):
-    """Runs the master's Python loop instead of stepper.c."""
-    monkeypatch.setattr(stepper, "kernel", lambda: None)
+def _in_both_loops(monkeypatch, function):
+    """(function() with stepper.c, function() with the master's Python loop)."""
+    fast = function()
+    with monkeypatch.context() as m:
+        m.setattr(stepper, "kernel", lambda: None)
+        return fast, function()
 
 
 def _run_both(monkeypatch, *args, **kwargs):
-    fast = run(*args, **kwargs)
-    with monkeypatch.context() as m:
-        m.setattr(stepper, "kernel", lambda: None)
-        slow = run(*args, **kwargs)
-    return fast, slow
+    return _in_both_loops(monkeypatch, lambda: run(*args, **kwargs))
 
 
 def test_this_machine_runs_the_c_loop(ssp_dir):
@@ -90,27 +88,20 @@ def test_a_refused_step_fails_with_the_same_message_in_both_loops(
             )
         return str(err.value)
 
-    fast = failure()
-    with monkeypatch.context() as m:
-        m.setattr(stepper, "kernel", lambda: None)
-        slow = failure()
+    fast, slow = _in_both_loops(monkeypatch, failure)
     assert fast == slow
     assert "fmi2DoStep at t = " in fast and "returned fmi2Discard" in fast
 
 
 def test_progress_is_reported_after_the_same_steps(ssp_dir, monkeypatch):
-    reports: dict[str, list] = {"C": [], "Python": []}
-    for mode, seen in reports.items():
-        with monkeypatch.context() as m:
-            if mode == "Python":
-                m.setattr(stepper, "kernel", lambda: None)
-            run(
-                ssp_dir / "strain_pi_ki55.ssp",
-                stop=30.01,
-                progress=lambda k, n, s=seen: s.append((k, n)),
-            )
-    assert reports["C"] == reports["Python"]
-    assert reports["C"] == [(1, 3001), (1001, 3001), (2001, 3001), (3001, 3001)]
+    def reports():
+        seen = []
+        run(ssp_dir / "strain_pi_ki55.ssp", stop=30.01, progress=lambda k, n: seen.append((k, n)))
+        return seen
+
+    fast, slow = _in_both_loops(monkeypatch, reports)
+    assert fast == slow
+    assert fast == [(1, 3001), (1001, 3001), (2001, 3001), (3001, 3001)]
 
 
 def test_without_a_c_compiler_the_master_steps_in_python(ssp_dir, monkeypatch, tmp_path):
