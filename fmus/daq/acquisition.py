@@ -28,7 +28,7 @@ from typing import Any
 from .._runtime import Model, ParameterError, with_defaults
 from .._runtime.sampling import SampleClock
 from .filters import butter_lowpass, filter_step, settle
-from .noise import GaussianNoise, normals
+from .noise import DeviatePairs, GaussianNoise
 
 DEFAULTS: dict[str, Any] = {
     "wire_length": 100.0,  # mm
@@ -52,6 +52,7 @@ DEFAULTS: dict[str, Any] = {
 }
 
 CHANNELS = ("resistance", "power", "displacement", "current", "voltage")
+_RESISTANCE, _DISPLACEMENT, _RAW_RESISTANCE = 0, 2, len(CHANNELS)  # indices into `held`
 
 
 class Acquisition(Model):
@@ -82,6 +83,7 @@ class Acquisition(Model):
             name: (2.0 * p[f"range_{name}"] / 2 ** p["adc_bits"], 2 ** (p["adc_bits"] - 1))
             for name in ("voltage", "shunt", "lvdt")
         }
+        self._codes = tuple(self._adc.values())  # (LSB, half the codes) of each channel
         # the per-sample constants, read once (the sample is the DAQ's hot path)
         self._front = (
             p["shunt_resistance"],
@@ -90,6 +92,7 @@ class Acquisition(Model):
             (p["noise_voltage"], p["noise_shunt"], p["noise_lvdt"]) if p["noise"] else None,
             p["min_current"],
         )
+        self._pairs = DeviatePairs()
         super().__init__(p, log)
 
     def reset(self) -> None:
@@ -100,9 +103,11 @@ class Acquisition(Model):
         self.last_resistance = self.params["resistance_start"] * self._length_m  # Ohm
         noise = GaussianNoise(int(self.params["seed"]))
         self.rng_state, self.rng_spare = noise.state, noise.spare
-        self.registers = {name: [0.0] * (len(self._a) - 1) for name in CHANNELS}
-        self.held = {name: 0.0 for name in CHANNELS}
-        self.held["resistance"] = self.last_resistance
+        # per channel, in CHANNELS' order: the filter's registers; its output (held between
+        # samples), then the latest unfiltered V/I
+        self.registers = [[0.0] * (len(self._a) - 1) for _ in CHANNELS]
+        self.held = [0.0] * (len(CHANNELS) + 1)
+        self.held[_RESISTANCE] = self.held[_RAW_RESISTANCE] = self.last_resistance
         self.clipped = []
 
     # The state's containers are replaced, never changed in place (a sample builds new
@@ -129,50 +134,59 @@ class Acquisition(Model):
         shunt_v = inputs["wire_current"] * 1e-3 * shunt
         wire_v = inputs["wire_voltage"] / divider
         lvdt_v = inputs["wire_displacement"] * lvdt_gain
-        if noise_rms is not None:
-            (g1, g2, g3), self.rng_state, self.rng_spare = normals(
-                self.rng_state, self.rng_spare, 3
-            )
+        if noise_rms is not None:  # GaussianNoise.gauss three times, from a memo of pairs
+            state, spare = self.rng_state, self.rng_spare
+            pair = self._pairs.pair
+            if spare is None:
+                g1, g2, state = pair(state)
+                g3, spare, state = pair(state)
+            else:
+                g1, (g2, g3, state), spare = spare, pair(state), None
+            self.rng_state, self.rng_spare = state, spare
             wire_v += noise_rms[0] * g1
             shunt_v += noise_rms[1] * g2
             lvdt_v += noise_rms[2] * g3
-        volts = self._convert("voltage", wire_v) * divider
-        amps = self._convert("shunt", shunt_v) / shunt
-        millimetres = self._convert("lvdt", lvdt_v) / lvdt_gain
+        # _convert, with its test for a clipped code first: a code in range is the same
+        # code times the LSB
+        (lsb_v, half_v), (lsb_s, half_s), (lsb_l, half_l) = self._codes
+        code = round(wire_v / lsb_v)
+        volts = code * lsb_v if -half_v <= code < half_v else self._convert("voltage", wire_v)
+        volts *= divider
+        code = round(shunt_v / lsb_s)
+        amps = code * lsb_s if -half_s <= code < half_s else self._convert("shunt", shunt_v)
+        amps /= shunt
+        code = round(lvdt_v / lsb_l)
+        millimetres = code * lsb_l if -half_l <= code < half_l else self._convert("lvdt", lvdt_v)
+        millimetres /= lvdt_gain
         if abs(amps) * 1e3 >= min_current:
             resistance = volts / amps
         elif self.started:
             # V/I is noise at this current: hold the filtered value (feeding the filter its
             # own output keeps it there), not one noisy sample
-            resistance = self.held["resistance"]
+            resistance = self.held[_RESISTANCE]
         else:
             resistance = self.last_resistance  # resistance_start until the first valid one
         self.last_resistance = resistance
         raw = (resistance, volts * amps, millimetres, amps * 1e3, volts)  # CHANNELS' order
         b, a = self._b, self._a
-        registers = (
-            self.registers
-            if self.started
-            else {name: settle(b, a, x) for name, x in zip(CHANNELS, raw, strict=True)}
-        )
-        new_registers, held = {}, {}
+        registers = self.registers if self.started else [settle(b, a, x) for x in raw]
+        new_registers, held = [], []
         if len(b) == 4:  # the default order 3, unrolled: filter_step's operations in order
             b0, b1, b2, b3 = b
             _, a1, a2, a3 = a
-            for name, x in zip(CHANNELS, raw, strict=True):
-                z0, z1, z2 = registers[name]
+            for x, (z0, z1, z2) in zip(raw, registers, strict=True):
                 y = b0 * x + z0
-                new_registers[name] = [b1 * x - a1 * y + z1, b2 * x - a2 * y + z2, b3 * x - a3 * y]
-                held[name] = y
+                new_registers.append([b1 * x - a1 * y + z1, b2 * x - a2 * y + z2, b3 * x - a3 * y])
+                held.append(y)
         else:
-            for name, x in zip(CHANNELS, raw, strict=True):
-                z = registers[name][:]
-                held[name] = filter_step(b, a, z, x)
-                new_registers[name] = z
+            for x, old in zip(raw, registers, strict=True):
+                z = old[:]
+                held.append(filter_step(b, a, z, x))
+                new_registers.append(z)
         if not self.started:
-            self.origin = held["displacement"]
+            self.origin = held[_DISPLACEMENT]
             self.started = True
-        held["resistance_raw"] = resistance
+        held.append(resistance)  # _RAW_RESISTANCE
         self.registers, self.held = new_registers, held
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
@@ -181,14 +195,15 @@ class Acquisition(Model):
         return self.outputs()
 
     def outputs(self) -> dict[str, float]:
-        held, length = self.held, self._length_m
-        displacement = held["displacement"] - self.origin
+        resistance, power, displacement, current, voltage, raw = self.held
+        length = self._length_m
+        displacement -= self.origin
         return {
             "strain": 100.0 * displacement / self.params["wire_length"],
-            "resistance": held["resistance"] / length,
-            "resistance_raw": held.get("resistance_raw", held["resistance"]) / length,
-            "power": held["power"] / length,
+            "resistance": resistance / length,
+            "resistance_raw": raw / length,
+            "power": power / length,
             "displacement": displacement,
-            "current": held["current"],
-            "voltage": held["voltage"],
+            "current": current,
+            "voltage": voltage,
         }

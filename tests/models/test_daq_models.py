@@ -15,7 +15,7 @@ from fmus.daq import acquisition
 from fmus.daq.acquisition import Acquisition
 from fmus.daq.electronic_load import ElectronicLoad, quantisation_step_mA
 from fmus.daq.filters import butter_lowpass, filter_step, settle
-from fmus.daq.noise import GaussianNoise
+from fmus.daq.noise import PAIRS_PER_BLOCK, DeviatePairs, GaussianNoise
 from fmus.daq.second_order import SecondOrderLag
 from fmus.sma_wire.model import SmaWire
 
@@ -51,6 +51,31 @@ def test_noise_is_seeded_standard_normal():
     assert draw(7) != draw(8)
     assert abs(statistics.fmean(first)) < 0.03
     assert statistics.pstdev(first) == pytest.approx(1.0, abs=0.02)
+
+
+def _pairs_of(seed: int, count: int) -> list[tuple[int, float, float]]:
+    """(state before, cosine, sine) of the first `count` Box-Muller pairs, one draw at a time."""
+    noise, pairs = GaussianNoise(seed), []
+    for _ in range(count):
+        state = noise.state
+        pairs.append((state, noise.gauss(), noise.gauss()))
+    return pairs
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(min_value=0, max_value=2**31 - 1),
+    st.lists(st.integers(min_value=0, max_value=3 * PAIRS_PER_BLOCK), min_size=1, max_size=8),
+)
+def test_deviate_pairs_are_the_noise_draws_from_any_state_in_any_order(seed, starts):
+    # forwards, backwards (a rolled-back step) and across blocks: always the draws
+    # GaussianNoise makes from that state, and the state after them
+    reference = _pairs_of(seed, 3 * PAIRS_PER_BLOCK + 4)
+    pairs = DeviatePairs()
+    for start in starts:
+        for index in range(start, start + 3):
+            state, cosine, sine = reference[index]
+            assert pairs.pair(state) == (cosine, sine, reference[index + 1][0])
 
 
 def test_second_order_lag_is_the_exact_step_response():
