@@ -106,7 +106,8 @@ class ModelSlave(Fmi2Slave):
             for vr, v in self._by_vr.items()
             if v.type == "Real" and v.causality == "input"
         }
-        # inputs whose value strictly inside (min, max) needs no further check
+        # inputs whose value strictly inside (min, max) needs no further check; None: the
+        # input has no range (a Boolean, which a bool meets)
         self._input_bounds = tuple(
             (v, v.name, v.min, v.max) if v.type in ("Real", "Integer") else (v, v.name, None, None)
             for v in self._inputs
@@ -316,14 +317,53 @@ class ModelSlave(Fmi2Slave):
         return OK
 
     def fmi2_do_step(self, current_time: float, step_size: float, _no_set_prior: int) -> int:
-        if self._model is None:
+        """One step of the model: OK; DISCARD (reason logged, state unchanged) if refused;
+        ERROR before a successful initialisation. Every FMU's hot path: one function."""
+        model = self._model
+        if model is None:
             self._error(self._failure or "fmi2DoStep called before initialisation completed")
             return ERROR
-        if self.do_step(current_time, step_size):
-            self._last_successful_time = current_time + step_size
-            return OK
-        self._last_successful_time = current_time
-        return DISCARD
+        self._last_successful_time = current_time  # until the step is taken
+        if not 0.0 < step_size < math.inf:
+            self._error(f"communication step size {step_size!r} s must be finite and > 0")
+            return DISCARD
+        reals = self._reals  # the inputs' truth (see _share_reals); _values catches up on _pull
+        inputs = {name: reals[slot] for name, slot in self._input_slots}
+        for name in self._unshared_inputs:
+            inputs[name] = self._values[name]
+        for var, name, lo, hi in self._input_bounds:
+            value = inputs[name]
+            if lo is None:  # a Boolean or String input: a bool needs no further check
+                if value is True or value is False:
+                    continue
+            elif lo < value < hi:
+                continue
+            reason = var.check(value)
+            if reason is not None:
+                self._error(
+                    f"step at t = {current_time:.9g} s refused, state unchanged: "
+                    + describe_failure(var, value, reason)
+                )
+                return DISCARD
+        saved = model.snapshot()
+        try:
+            outputs = model.step(inputs, step_size)
+        except Exception as exc:  # ModelError by design; anything else is a bug, reported
+            model.restore(saved)
+            reason = str(exc) if isinstance(exc, ModelError) else f"{type(exc).__name__}: {exc}"
+            self._error(f"step at t = {current_time:.9g} s refused, state unchanged: {reason}")
+            return DISCARD
+        bad = all_finite(outputs)
+        if bad is not None:
+            model.restore(saved)
+            self._error(
+                f"step at t = {current_time:.9g} s refused, state unchanged: "
+                f"output {bad} would be {outputs[bad]!r}"
+            )
+            return DISCARD
+        self._publish(outputs)
+        self._last_successful_time = current_time + step_size
+        return OK
 
     def fmi2_last_successful_time(self) -> float:
         return self._last_successful_time
@@ -416,47 +456,8 @@ class ModelSlave(Fmi2Slave):
         return {v.name: self._values[v.name] for v in self._inputs}
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """One step of the model; False (reason logged, state unchanged) if refused."""
-        model = self._model
-        if model is None:
-            self._error(self._failure or "doStep called before initialisation completed")
-            return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self._error(f"communication step size {step_size!r} s must be finite and > 0")
-            return False
-        reals = self._reals  # the inputs' truth (see _share_reals); _values catches up on _pull
-        inputs = {name: reals[slot] for name, slot in self._input_slots}
-        for name in self._unshared_inputs:
-            inputs[name] = self._values[name]
-        for var, name, lo, hi in self._input_bounds:
-            value = inputs[name]
-            if lo is not None and lo < value < hi:
-                continue
-            reason = var.check(value)
-            if reason is not None:
-                self._error(
-                    f"step at t = {current_time:.9g} s refused, state unchanged: "
-                    + describe_failure(var, value, reason)
-                )
-                return False
-        saved = model.snapshot()
-        try:
-            outputs = model.step(inputs, step_size)
-        except Exception as exc:  # ModelError by design; anything else is a bug, reported
-            model.restore(saved)
-            reason = str(exc) if isinstance(exc, ModelError) else f"{type(exc).__name__}: {exc}"
-            self._error(f"step at t = {current_time:.9g} s refused, state unchanged: {reason}")
-            return False
-        bad = all_finite(outputs)
-        if bad is not None:
-            model.restore(saved)
-            self._error(
-                f"step at t = {current_time:.9g} s refused, state unchanged: "
-                f"output {bad} would be {outputs[bad]!r}"
-            )
-            return False
-        self._publish(outputs)
-        return True
+        """pythonfmu's Python API: `fmi2_do_step`, True if the step was taken."""
+        return self.fmi2_do_step(current_time, step_size, 0) == OK
 
     # --- FMU state: every variable value plus the model's complete internal state --------
 

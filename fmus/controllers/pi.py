@@ -55,6 +55,17 @@ class PIController(Model):
                 "1 backward Euler, 2 trapezoidal"
             )
         self._clock = SampleClock(p["sample_time"])
+        # the control law's constants, read once (a sample is the controller's hot path)
+        self._law = (
+            p["positive_feedback"],
+            p["error_scale"],
+            p["Ki"] * p["sample_time"],
+            p["integrator_method"],
+            p["Kp"],
+            p["output_min"],
+            p["output_max"],
+            p["anti_windup"],
+        )
         super().__init__(p, log)
 
     @classmethod
@@ -76,11 +87,9 @@ class PIController(Model):
 
     def control(self, command: float, measurement: float) -> float:
         """One sample of the control law; returns the (saturated) current command."""
-        p = self.params
-        error = measurement - command if p["positive_feedback"] else command - measurement
-        error *= p["error_scale"]
-        gain = p["Ki"] * p["sample_time"]
-        method = p["integrator_method"]
+        positive, scale, gain, method, kp, low, high, anti_windup = self._law
+        error = measurement - command if positive else command - measurement
+        error *= scale
         # integrator increment applied before the output (backward Euler, trapezoidal) or
         # after it (forward Euler: the output uses the errors up to the previous sample)
         before = 0.0 if method == 0 else gain * error
@@ -89,16 +98,14 @@ class PIController(Model):
         after = gain * error if method == 0 else 0.0
         feedforward = self.feedforward(command)
         integral = self.integrator + before
-        unsaturated = p["Kp"] * error + integral + feedforward
-        winding = (unsaturated > p["output_max"] and error > 0.0) or (
-            unsaturated < p["output_min"] and error < 0.0
-        )
-        if p["anti_windup"] and winding:  # clamping: the integrator holds
+        unsaturated = kp * error + integral + feedforward
+        winding = (unsaturated > high and error > 0.0) or (unsaturated < low and error < 0.0)
+        if anti_windup and winding:  # clamping: the integrator holds
             integral, after = self.integrator, 0.0
-            unsaturated = p["Kp"] * error + integral + feedforward
+            unsaturated = kp * error + integral + feedforward
         self.integrator = integral + after
         self.previous_error = error
-        self.output = self._saturate(unsaturated)
+        self.output = min(max(unsaturated, low), high)  # _saturate
         return self.output
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:

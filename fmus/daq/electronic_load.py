@@ -54,6 +54,14 @@ class ElectronicLoad(Model):
         p = with_defaults(DEFAULTS, params, "electronic-load")
         self._lsb = 2.0 * p["dac_range"] / 2 ** p["dac_bits"]  # V per code
         self._max_code = 2 ** (p["dac_bits"] - 1) - 1
+        # the constants of every step, read once (the step is the load's hot path)
+        self._dac = (p["driver_gain"], p["driver_offset"], self._lsb, self._max_code)
+        self._supply = (
+            p["wire_length"],
+            p["shunt_resistance"],
+            p["supply_current_limit"],
+            p["supply_voltage"],
+        )
         self._lag = SecondOrderLag(p["natural_frequency"], p["damping"])
         super().__init__(p, log)
 
@@ -90,10 +98,14 @@ class ElectronicLoad(Model):
 
     def control_voltage(self, command_mA: float) -> float:
         """The DAC's output (V) for a current command: driver gain, then quantisation."""
-        p = self.params
-        volts = (p["driver_gain"] * command_mA + p["driver_offset"]) * 1e-3
-        code = max(-self._max_code - 1, min(self._max_code, round(volts / self._lsb)))
-        return code * self._lsb
+        gain, offset, lsb, top = self._dac
+        volts = (gain * command_mA + offset) * 1e-3
+        code = round(volts / lsb)
+        if code > top:
+            code = top
+        elif code < -top - 1:
+            code = -top - 1
+        return code * lsb
 
     def setpoint(self, control_voltage: float) -> float:
         """The current (mA) the load regulates to for a control voltage (before limits)."""
@@ -103,9 +115,9 @@ class ElectronicLoad(Model):
 
     def current_limit(self, resistance_per_m: float) -> float:
         """Most current (mA) the supply can push through wire and shunt."""
-        p = self.params
-        ohms = max(resistance_per_m, 0.0) * p["wire_length"] * 1e-3 + p["shunt_resistance"]
-        return min(p["supply_current_limit"], 1e3 * p["supply_voltage"] / ohms)
+        length, shunt, limit, voltage = self._supply
+        ohms = max(resistance_per_m, 0.0) * length * 1e-3 + shunt
+        return min(limit, 1e3 * voltage / ohms)
 
     def step(self, inputs: Mapping[str, float], dt: float) -> dict[str, float]:
         volts = self.control_voltage(inputs["current_command"])

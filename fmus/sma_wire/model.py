@@ -177,6 +177,15 @@ class SmaWire(Model):
                     "transform back"
                 )
             self._calibration[point] = (p[f"I_{point}"] ** 2 / rise, p[f"T_{point}"], p[slope])
+        # the mechanics' constants, read once (_strain and _stress run every sub-step)
+        self._strain_terms = (
+            p["E_A"],
+            p["E_M"],
+            self._area_total,
+            p["spring_rate"] * p["length"],
+            p["strain_max"],
+        )
+        self._stress_terms = (p["length"], p["spring_rate"], self._dead_force, self._area_total)
         self._rate_up = p["rate_heat"] / p["strain_max"]
         self._rate_down = p["rate_cool"] / p["strain_max"]
         self._R0 = p["R_max"] - p["R_slope"] * p["I_As"]  # martensite line at 0 mA
@@ -244,47 +253,41 @@ class SmaWire(Model):
 
     def transformation_currents(self, stress: float) -> dict[str, float]:
         """Mf, Ms, As, Af currents (mA) at a tensile stress (MPa); sigma_ref gives the thesis's."""
+        return dict(zip(self._calibration, self._currents(stress), strict=True))
+
+    def _currents(self, stress: float) -> list[float]:
+        """`transformation_currents`' values, in its order (Mf, Ms, As, Af)."""
         t_amb = self._ambient
         s = max(stress, 0.0)
-        return {
-            point: math.sqrt(k * max(t0 + s / c - t_amb, 0.0))
-            for point, (k, t0, c) in self._calibration.items()
-        }
+        return [
+            math.sqrt(k * max(t0 + s / c - t_amb, 0.0)) for k, t0, c in self._calibration.values()
+        ]
 
     def _branches(self, stress: float) -> tuple[float, float, float, float]:
         """(I_A, a_A, I_M, a_M): centre and slope of the heating and cooling sigmoids."""
         cached = self._branches_cache
         if cached is not None and cached[0] == (stress, self._ambient):
             return cached[1]
-        c = self.transformation_currents(stress)
-        heat_width = max(c["Af"] - c["As"], 1e-9)
-        cool_width = max(c["Ms"] - c["Mf"], 1e-9)
-        result = (
-            0.5 * (c["As"] + c["Af"]),
-            _LOGIT_99 / heat_width,
-            0.5 * (c["Ms"] + c["Mf"]),
-            _LOGIT_99 / cool_width,
-        )
+        mf, ms, a_s, af = self._currents(stress)
+        heat_width = max(af - a_s, 1e-9)
+        cool_width = max(ms - mf, 1e-9)
+        result = (0.5 * (a_s + af), _LOGIT_99 / heat_width, 0.5 * (ms + mf), _LOGIT_99 / cool_width)
         self._branches_cache = ((stress, self._ambient), result)
         return result
 
-    def _modulus(self, x: float) -> float:
-        """Reuss mix of the phase moduli, MPa."""
-        p = self.params
-        return 1e3 / (x / p["E_A"] + (1.0 - x) / p["E_M"])
-
     def _strain(self, x: float, force_ext: float) -> float:
-        p = self.params
-        stiffness = self._area_total * self._modulus(x)  # N per unit strain
+        e_a, e_m, area, spring_length, strain_max = self._strain_terms
+        modulus = 1e3 / (x / e_a + (1.0 - x) / e_m)  # Reuss mix of the phase moduli, MPa
+        stiffness = area * modulus  # N per unit strain
         stretch = 100.0 * force_ext / stiffness
-        spring = p["spring_rate"] * p["length"] / stiffness
-        return (p["strain_max"] * x - stretch) / (1.0 + spring)
+        spring = spring_length / stiffness
+        return (strain_max * x - stretch) / (1.0 + spring)
 
     def _stress(self, strain: float, force_ext: float) -> float:
-        p = self.params
-        displacement = strain * p["length"] / 100.0
-        force = self._dead_force + p["spring_rate"] * displacement + force_ext
-        return max(force, 0.0) / self._area_total
+        length, spring_rate, dead_force, area = self._stress_terms
+        displacement = strain * length / 100.0
+        force = dead_force + spring_rate * displacement + force_ext
+        return max(force, 0.0) / area
 
     # --- dynamics -----------------------------------------------------------------------
 
