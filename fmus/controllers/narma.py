@@ -49,12 +49,12 @@ folder or absolute. Standard library only: this runs inside the FMU.
 
 import json
 import math
-import operator
 import os
 from collections.abc import Mapping
 from typing import Any
 
 from .._runtime import Model, ParameterError, with_defaults
+from .._runtime.arithmetic import dot, total
 from .._runtime.sampling import SampleClock
 
 WEIGHTS_FORMAT = "sma-cosim/narma-l2"
@@ -102,11 +102,12 @@ class Network:
 
     def __init__(self, w1: list[list[float]], b1: list[float], w2: list[float], b2: float):
         self.w1, self.b1, self.w2, self.b2 = w1, b1, w2, b2
+        self._neurons = tuple(zip(w1, b1, w2, strict=True))
 
     def __call__(self, x: list[float]) -> float:
-        out = self.b2
-        for row, bias, weight in zip(self.w1, self.b1, self.w2, strict=True):
-            out += weight * math.tanh(bias + sum(map(operator.mul, row, x)))
+        out, tanh = self.b2, math.tanh
+        for row, bias, weight in self._neurons:
+            out += weight * tanh(bias + dot(row, x))
         return out
 
 
@@ -249,7 +250,7 @@ class NarmaL2(Model):
         """The delay lines as the networks see them: y samples and mean currents per tap."""
         w, tap = self.weights, self.weights.tap
         ys = [self.y_line[i * tap] for i in range(w.n_y)]
-        us = [sum(self.u_line[i * tap : (i + 1) * tap]) / tap for i in range(w.n_u)]
+        us = [total(self.u_line[i * tap : (i + 1) * tap]) / tap for i in range(w.n_u)]
         return ys + us
 
     def control(self, command: float, measurement: float) -> float:

@@ -11,6 +11,8 @@ part of the FMU state.
 import cmath
 import math
 
+from .._runtime.arithmetic import total
+
 
 def butter_lowpass(
     order: int, cutoff: float, sample_rate: float
@@ -48,7 +50,7 @@ def _poly(roots) -> list:
 def settle(b: list[float], a: list[float], x: float) -> list[float]:
     """Registers of the steady state for a constant input x (no start-up transient)."""
     n = len(a) - 1
-    y = sum(b) / sum(a) * x
+    y = total(b) / total(a) * x
     z = [0.0] * n
     z[n - 1] = b[n] * x - a[n] * y
     for i in range(n - 2, -1, -1):

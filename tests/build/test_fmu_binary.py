@@ -200,16 +200,34 @@ def test_a_c_host_runs_the_wire_on_any_cpython_3_11_or_newer(
     _phases(done)
 
 
-def _wire_outputs_in_c_host(c_host, unpacked: str, library: str, tmp_path: Path) -> list[str]:
-    """A 100-step heating run of the wire through the single-FMU C host, rows as text."""
-    directory, identifier, guid, _ = unpacked.split(":", 3)
+#: Inputs of a 100-step run (value at step k) of each FMU whose arithmetic could depend on
+#: the interpreter: the wire, the DAQ (noise, filters) and NARMA-L2 (its networks' sums)
+ACROSS_CPYTHONS = {
+    "SmaWire": {"current": lambda k: 400.0 + k},
+    "Daq": {
+        "wire_voltage": lambda k: 5.0 + 0.01 * k,
+        "wire_current": lambda k: 200.0 + k,
+        "wire_displacement": lambda k: 0.01 * k,
+    },
+    "NarmaL2": {"command": lambda k: 2.0, "measurement": lambda k: 0.02 * k},
+}
+
+
+def _outputs_in_c_host(c_host, unpacked: str, library: str, tmp_path: Path) -> list[str]:
+    """ACROSS_CPYTHONS' run of one FMU through the single-FMU C host, every Real output
+    after every step, as text (%.17g)."""
+    directory, identifier, guid, outputs = unpacked.split(":", 3)
     md = read_model_description(str(Path(directory) / "modelDescription.xml"))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    script = tmp_path / f"script_{Path(library).name}.txt"
-    rows = "".join(f"row {400.0 + k}\n" for k in range(100))
+    inputs = ACROSS_CPYTHONS[identifier]
+    script = tmp_path / f"script_{identifier}_{Path(library).name}.txt"
+    rows = "".join(
+        "row " + " ".join(repr(value(k)) for value in inputs.values()) + "\n" for k in range(100)
+    )
     script.write_text(
-        f"input R {vrs['current']}\noutput {vrs['strain']}\noutput {vrs['resistance']}\n"
-        f"step 0.01\n{rows}"
+        "".join(f"input R {vrs[name]}\n" for name in inputs)
+        + "".join(f"output {vr}\n" for vr in outputs.split(","))
+        + f"step 0.01\n{rows}"
     )
     done = subprocess.run(
         [str(c_host), directory, identifier, guid, str(script)],
@@ -222,15 +240,21 @@ def _wire_outputs_in_c_host(c_host, unpacked: str, library: str, tmp_path: Path)
     return done.stdout.splitlines()
 
 
-def test_the_wire_gives_the_same_outputs_on_every_cpython(c_host, unpacked_fmus, tmp_path):
-    wire = next(spec for spec in unpacked_fmus if ":SmaWire:" in spec)
+@pytest.mark.parametrize("identifier", ACROSS_CPYTHONS)
+def test_an_fmu_gives_the_same_outputs_on_every_cpython(
+    c_host, unpacked_fmus, tmp_path, identifier
+):
+    # sum() of floats compensates its rounding from CPython 3.12 on: models that added
+    # with it gave other last bits there
+    fmu = next(spec for spec in unpacked_fmus if f":{identifier}:" in spec)
     runs = {}
     for version, prefix in _pythons().items():
         library = sorted(glob.glob(str(prefix / "lib" / f"libpython{version}.so.1*")))[0]
-        runs[version] = _wire_outputs_in_c_host(c_host, wire, library, tmp_path)
+        runs[version] = _outputs_in_c_host(c_host, fmu, library, tmp_path)
     assert {"3.11", "3.12", "3.13"} <= set(runs), sorted(runs)
     first = runs["3.11"]
     assert len(first) == 100
+    assert len({len(row.split()) for row in first}) == 1
     for version, rows in runs.items():
         assert rows == first, version
 
