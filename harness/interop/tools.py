@@ -22,8 +22,10 @@ What each tool reads of our SSDs (docs/interop.md has the user's commands):
   its embedded FMUs' outputs exposed, run as one FMU by fmpy or by a plain C host.
 """
 
+import contextlib
 import importlib.util
 import math
+import os
 import shutil
 import signal
 import subprocess
@@ -121,6 +123,23 @@ def run_libcosim(ssp: Path, stop: float) -> pd.DataFrame:
 # --- ecos ------------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def _scratch_temporary_folder():
+    """$TMPDIR as a fresh folder, removed afterwards with whatever is in it: ecos unpacks
+    every SSP it loads into the temporary folder (`ecos_ssp_<uuid>`, 0.5 MB for a loop)
+    and never removes it, so each run would leave one behind."""
+    before = os.environ.get("TMPDIR")
+    with tempfile.TemporaryDirectory(prefix="sma_cosim_ecos_") as scratch:
+        os.environ["TMPDIR"] = scratch  # C++'s temp_directory_path() reads it at each call
+        try:
+            yield
+        finally:
+            if before is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = before
+
+
 def run_ecos(ssp: Path, stop: float) -> pd.DataFrame:
     """ecos with the parameter set named after the system and the SSD's step; every Real
     output, connected input and parameter read after initialisation and after each step."""
@@ -133,7 +152,10 @@ def run_ecos(ssp: Path, stop: float) -> pd.DataFrame:
     names = [f"{c}::{v}" for c, v in columns]
     rows: list[list[float]] = []
 
-    with EcosSimulation(step_size=system.step_size, ssp_path=str(ssp)) as sim:
+    with (
+        _scratch_temporary_folder(),
+        EcosSimulation(step_size=system.step_size, ssp_path=str(ssp)) as sim,
+    ):
 
         def sample() -> None:
             rows.append([sim.get_time(), *(sim.get_real(n) for n in names)])

@@ -18,9 +18,23 @@ STOP = "steps=1000"
 
 
 @pytest.fixture(scope="module")
-def ecos_runs(ssp_dir, tmp_path_factory):
+def ecos_temporary_folder(tmp_path_factory):
+    """The $TMPDIR of the ecos process."""
+    return tmp_path_factory.mktemp("ecos_tmpdir")
+
+
+@pytest.fixture(scope="module")
+def ecos_runs(ssp_dir, tmp_path_factory, ecos_temporary_folder):
     ssps = [ssp_dir / f"{name}.ssp" for name in LOOPS]
-    return run_tool("ecos", ssps, tmp_path_factory.mktemp("ecos"), STOP)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("TMPDIR", str(ecos_temporary_folder))
+        return run_tool("ecos", ssps, tmp_path_factory.mktemp("ecos"), STOP)
+
+
+def test_the_ecos_runs_leave_nothing_in_the_temporary_folder(ecos_runs, ecos_temporary_folder):
+    # ecos unpacks each SSP there (ecos_ssp_<uuid>) and keeps it; the runner removes it
+    assert all(not isinstance(table, str) for table in ecos_runs.values())
+    assert sorted(p.name for p in ecos_temporary_folder.iterdir()) == []
 
 
 @pytest.fixture(scope="module")
