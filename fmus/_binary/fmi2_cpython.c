@@ -30,6 +30,11 @@
  *   (released at fmi2FreeInstance), so the memory lives as long as either side uses it.
  *   Anything else (other variables, parameters, initialisation mode, a value reference that
  *   is not a Real input or output) takes the Python path, which checks and logs.
+ * - fmi2DoStep takes an ordinary step itself (quick_step): fmi2_do_step's operations in its
+ *   order on the same Python objects (inputs from the buffer, the model's snapshot and
+ *   step, outputs into the slave's values and the buffer), which saves most of the Python
+ *   around the model's own code. Every unusual case (a refusal, an exception, an output
+ *   that is not a finite number) is undone and left to fmi2_do_step, which decides.
  * - Every Python exception becomes fmi2Error (fmi2Fatal only if the instance cannot be made)
  *   with the exception's type and message logged. Error and fatal messages always reach the
  *   host's logger; the others only with debug logging on (fmi2SetDebugLogging, categories).
@@ -116,6 +121,14 @@ _Static_assert(PY_FILE_INPUT_VALUE == Py_file_input, "Py_file_input differs");
     X(void, Py_DecRef, (PyObject *))                                                       \
     X(PyObject *, PyImport_ImportModule, (const char *))                                   \
     X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                      \
+    X(PyObject *, PyObject_GetAttr, (PyObject *, PyObject *))                              \
+    X(int, PyObject_SetAttr, (PyObject *, PyObject *, PyObject *))                         \
+    X(PyObject *, PyObject_CallFunctionObjArgs, (PyObject *, ...))                         \
+    X(Py_ssize_t, PyTuple_Size, (PyObject *))                                              \
+    X(int, PyDict_SetItem, (PyObject *, PyObject *, PyObject *))                           \
+    X(PyObject *, PyDict_GetItem, (PyObject *, PyObject *))                                \
+    X(int, PyDict_Next, (PyObject *, Py_ssize_t *, PyObject **, PyObject **))              \
+    X(int, PyDict_Update, (PyObject *, PyObject *))                                        \
     X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                           \
     X(PyObject *, PyObject_CallMethod, (PyObject *, const char *, const char *, ...))      \
     X(PyObject *, PyObject_Str, (PyObject *))                                              \
@@ -298,6 +311,7 @@ typedef struct {
     double *reals;  /* view.buf: [0] armed flag, then the Real inputs' and outputs' values */
     int *slots;     /* per value reference: slot of a Real input, -slot of an output, or 0 */
     size_t n_slots;
+    struct plan *plan; /* how fmi2DoStep steps without fmi2_do_step, or NULL (see quick_step) */
 } Instance;
 
 #define ARMED 0 /* reals[ARMED] == 1.0: every output in the buffer is current */
@@ -522,6 +536,237 @@ static void attach_reals(Instance *in)
         py.Py_DecRef(buffer);
 }
 
+/* --- fmi2DoStep without a call of the slave's fmi2_do_step --------------------------------
+ *
+ * A step that meets none of fmi2_do_step's refusals is taken here: the Real inputs from the
+ * buffer (each strictly inside its range) and the Boolean ones from the slave's values
+ * (each a bool) into a dict, the model's snapshot(), step(inputs, h), every output a finite
+ * number, the outputs into the slave's values and the buffer, the last successful time
+ * set. These are fmi2_do_step's operations in its order, on the same Python objects, so the
+ * step and its outputs are the same. Anything unusual (no model yet, an input at or beyond
+ * its range, an exception, a non-finite or non-number output) restores the snapshot, drops
+ * what the attempt logged and leaves the step to fmi2_do_step, which takes it again from
+ * the same state and refuses or takes it as it always has.
+ *
+ * The plan is the slave's `step_plan` (fmus/_runtime/slave.py): input names, slots,
+ * (min, max), Boolean input names, output names and slots. Without it, or malformed, every
+ * step goes through fmi2_do_step. */
+
+struct plan {
+    PyObject *names_in, *names_flags, *names_out; /* tuples of str */
+    Py_ssize_t n_in, n_flags, n_out;
+    int *slots_in, *slots_out;
+    double *low, *high, *values_out; /* values_out: the outputs of the step being taken */
+    PyObject *attr_model, *attr_values, *attr_last, *name_snapshot, *name_step, *name_restore;
+    PyObject *yes, *no, *none;
+    PyObject *model, *snapshot, *step, *restore; /* the last stepped model, its methods */
+};
+
+static void release_plan(struct plan *p)
+{
+    if (p == NULL)
+        return;
+    PyObject *objects[] = {p->names_in,     p->names_flags, p->names_out,   p->attr_model,
+                           p->attr_values,  p->attr_last,   p->name_snapshot, p->name_step,
+                           p->name_restore, p->yes,         p->no,          p->none,
+                           p->model,        p->snapshot,    p->step,        p->restore};
+    for (size_t i = 0; i < sizeof objects / sizeof objects[0]; i++)
+        if (objects[i] != NULL)
+            py.Py_DecRef(objects[i]);
+    free(p->slots_in);
+    free(p->slots_out);
+    free(p->low);
+    free(p->high);
+    free(p->values_out);
+    free(p);
+}
+
+/* A copy of the n items of `bytes` (of `size` bytes each), or NULL. */
+static void *copy_array(PyObject *bytes, Py_ssize_t n, size_t size)
+{
+    char *data = NULL;
+    Py_ssize_t length = 0;
+    if (bytes == NULL || py.PyBytes_AsStringAndSize(bytes, &data, &length) != 0 ||
+        length != n * (Py_ssize_t)size)
+        return NULL;
+    void *copy = malloc(n > 0 ? (size_t)length : 1);
+    if (copy != NULL && n > 0)
+        memcpy(copy, data, (size_t)length);
+    return copy;
+}
+
+/* Load the slave's step plan (with the GIL held, after attach_reals); NULL on any doubt. */
+static struct plan *load_plan(Instance *in)
+{
+    if (in->reals == NULL)
+        return NULL;
+    struct plan *p = calloc(1, sizeof *p);
+    PyObject *t = py.PyObject_GetAttrString(in->slave, "step_plan");
+    int ok = p != NULL && t != NULL && py.PyTuple_Size(t) == 7;
+    if (ok) {
+        p->names_in = py.PyTuple_GetItem(t, 0);
+        p->names_flags = py.PyTuple_GetItem(t, 4);
+        p->names_out = py.PyTuple_GetItem(t, 5);
+        ok = p->names_in && p->names_flags && p->names_out;
+    }
+    if (ok) {
+        py.Py_IncRef(p->names_in);
+        py.Py_IncRef(p->names_flags);
+        py.Py_IncRef(p->names_out);
+        p->n_in = py.PyTuple_Size(p->names_in);
+        p->n_flags = py.PyTuple_Size(p->names_flags);
+        p->n_out = py.PyTuple_Size(p->names_out);
+        p->slots_in = copy_array(py.PyTuple_GetItem(t, 1), p->n_in, sizeof(int));
+        p->low = copy_array(py.PyTuple_GetItem(t, 2), p->n_in, sizeof(double));
+        p->high = copy_array(py.PyTuple_GetItem(t, 3), p->n_in, sizeof(double));
+        p->slots_out = copy_array(py.PyTuple_GetItem(t, 6), p->n_out, sizeof(int));
+        p->values_out = malloc(p->n_out > 0 ? (size_t)p->n_out * sizeof(double) : 1);
+        ok = p->n_in >= 0 && p->n_flags >= 0 && p->n_out >= 0 && p->slots_in && p->low &&
+             p->high && p->slots_out && p->values_out;
+    }
+    int n_reals = (int)((size_t)in->view.len / sizeof(double));
+    for (Py_ssize_t i = 0; ok && i < p->n_in; i++)
+        ok = p->slots_in[i] > 0 && p->slots_in[i] < n_reals;
+    for (Py_ssize_t i = 0; ok && i < p->n_out; i++)
+        ok = p->slots_out[i] > 0 && p->slots_out[i] < n_reals;
+    if (ok) {
+        p->attr_model = py.PyUnicode_FromString("_model");
+        p->attr_values = py.PyUnicode_FromString("_values");
+        p->attr_last = py.PyUnicode_FromString("_last_successful_time");
+        p->name_snapshot = py.PyUnicode_FromString("snapshot");
+        p->name_step = py.PyUnicode_FromString("step");
+        p->name_restore = py.PyUnicode_FromString("restore");
+        p->yes = py.PyBool_FromLong(1);
+        p->no = py.PyBool_FromLong(0);
+        p->none = py.Py_BuildValue("");
+        ok = p->attr_model && p->attr_values && p->attr_last && p->name_snapshot &&
+             p->name_step && p->name_restore && p->yes && p->no && p->none;
+    }
+    if (t != NULL)
+        py.Py_DecRef(t);
+    py.PyErr_Clear();
+    if (!ok) {
+        if (p != NULL)
+            release_plan(p);
+        return NULL;
+    }
+    return p;
+}
+
+/* The model's bound methods, looked up again when the slave has a new model. */
+static int methods_of(struct plan *p, PyObject *model)
+{
+    if (model == p->model) /* held: the same object, not a new one at the same address */
+        return 1;
+    PyObject **cached[] = {&p->model, &p->snapshot, &p->step, &p->restore};
+    for (size_t i = 0; i < 4; i++) {
+        if (*cached[i] != NULL)
+            py.Py_DecRef(*cached[i]);
+        *cached[i] = NULL;
+    }
+    PyObject *snapshot = py.PyObject_GetAttr(model, p->name_snapshot);
+    PyObject *step = py.PyObject_GetAttr(model, p->name_step);
+    PyObject *restore = py.PyObject_GetAttr(model, p->name_restore);
+    if (snapshot == NULL || step == NULL || restore == NULL) {
+        PyObject *found[] = {snapshot, step, restore};
+        for (size_t i = 0; i < 3; i++)
+            if (found[i] != NULL)
+                py.Py_DecRef(found[i]);
+        return 0;
+    }
+    py.Py_IncRef(model);
+    p->model = model;
+    p->snapshot = snapshot;
+    p->step = step;
+    p->restore = restore;
+    return 1;
+}
+
+/* fmi2OK if the step was taken here, -1 to leave it to fmi2_do_step (with the GIL held). */
+static int quick_step(Instance *in, double t, double h)
+{
+    struct plan *p = in->plan;
+    if (p == NULL || !(h > 0.0 && __builtin_isfinite(h)))
+        return -1;
+    int status = -1;
+    double *reals = in->reals;
+    Py_ssize_t logged = py.PyList_Size(in->log_queue);
+    PyObject *model = NULL, *values = NULL, *inputs = NULL, *step = NULL, *saved = NULL;
+    PyObject *outputs = NULL, *key, *value;
+    model = py.PyObject_GetAttr(in->slave, p->attr_model);
+    if (model == NULL || model == p->none || !methods_of(p, model) ||
+        (values = py.PyObject_GetAttr(in->slave, p->attr_values)) == NULL ||
+        (inputs = py.PyDict_New()) == NULL)
+        goto done;
+    for (Py_ssize_t i = 0; i < p->n_in; i++) {
+        double v = reals[p->slots_in[i]];
+        if (!(p->low[i] < v && v < p->high[i]))
+            goto done;
+        PyObject *number = py.PyFloat_FromDouble(v);
+        int failed = number == NULL ||
+                     py.PyDict_SetItem(inputs, py.PyTuple_GetItem(p->names_in, i), number) != 0;
+        if (number != NULL)
+            py.Py_DecRef(number);
+        if (failed)
+            goto done;
+    }
+    for (Py_ssize_t i = 0; i < p->n_flags; i++) {
+        PyObject *name = py.PyTuple_GetItem(p->names_flags, i);
+        PyObject *flag = name ? py.PyDict_GetItem(values, name) : NULL; /* borrowed */
+        if ((flag != p->yes && flag != p->no) || py.PyDict_SetItem(inputs, name, flag) != 0)
+            goto done;
+    }
+    if ((saved = py.PyObject_CallFunctionObjArgs(p->snapshot, NULL)) == NULL ||
+        (step = py.PyFloat_FromDouble(h)) == NULL)
+        goto done;
+    outputs = py.PyObject_CallFunctionObjArgs(p->step, inputs, step, NULL);
+    if (outputs == NULL)
+        goto undo;
+    Py_ssize_t at = 0;
+    while (py.PyDict_Next(outputs, &at, &key, &value)) { /* every output a finite number */
+        double v = py.PyFloat_AsDouble(value);
+        if ((v == -1.0 && py.PyErr_Occurred() != NULL) || !__builtin_isfinite(v))
+            goto undo;
+    }
+    if (at == 0 && p->n_out > 0) /* not a dict, or empty */
+        goto undo;
+    for (Py_ssize_t i = 0; i < p->n_out; i++) {
+        value = py.PyDict_GetItem(outputs, py.PyTuple_GetItem(p->names_out, i));
+        if (value == NULL)
+            goto undo;
+        p->values_out[i] = py.PyFloat_AsDouble(value);
+    }
+    if (py.PyDict_Update(values, outputs) != 0)
+        goto undo;
+    for (Py_ssize_t i = 0; i < p->n_out; i++)
+        reals[p->slots_out[i]] = p->values_out[i];
+    reals[ARMED] = 1.0;
+    PyObject *when = py.PyFloat_FromDouble(t + h);
+    if (when != NULL && py.PyObject_SetAttr(in->slave, p->attr_last, when) == 0)
+        status = fmi2OK;
+    if (when != NULL)
+        py.Py_DecRef(when);
+    if (status == fmi2OK)
+        goto done;
+undo:
+    py.PyErr_Clear();
+    if (saved != NULL) {
+        PyObject *r = py.PyObject_CallFunctionObjArgs(p->restore, saved, NULL);
+        if (r != NULL)
+            py.Py_DecRef(r);
+    }
+    py.PyErr_Clear();
+    if (logged >= 0) /* the attempt's messages: fmi2_do_step logs them again */
+        py.PyList_SetSlice(in->log_queue, logged, py.PyList_Size(in->log_queue), NULL);
+done:
+    py.PyErr_Clear();
+    PyObject *held[] = {model, values, inputs, step, saved, outputs};
+    for (size_t i = 0; i < sizeof held / sizeof held[0]; i++)
+        if (held[i] != NULL)
+            py.Py_DecRef(held[i]);
+    return status;
+}
+
 /* Run resources/sma_cosim_entry.py and call its instantiate(): a new reference, or NULL with
  * a Python exception pending or (no exception) the reason written to `why`. */
 static PyObject *create_slave(const char *resources, fmi2String guid, fmi2String name,
@@ -643,6 +888,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     attach_reals(in);
+    in->plan = load_plan(in);
     drain(in);
     py.PyGILState_Release(gil);
     free(resources);
@@ -665,6 +911,8 @@ void fmi2FreeInstance(fmi2Component c)
         if (in->reals != NULL)
             py.PyBuffer_Release(&in->view);
         in->reals = NULL;
+        release_plan(in->plan);
+        in->plan = NULL;
         py.Py_DecRef(in->log_queue);
         py.Py_DecRef(in->slave);
         if (in->strings)
@@ -723,6 +971,10 @@ SIMPLE_CALL(fmi2Reset, "fmi2_reset")
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePrior)
 {
     ENTER("fmi2DoStep");
+    if (quick_step(in, t, h) == fmi2OK) {
+        drain(in);
+        LEAVE(fmi2OK);
+    }
     PyObject *r = py.PyObject_CallMethod(in->slave, "fmi2_do_step", "(ddi)", t, h,
                                          (int)noSetFMUStatePrior);
     LEAVE(status_of(in, "fmi2DoStep", r));

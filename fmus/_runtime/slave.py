@@ -140,6 +140,18 @@ class ModelSlave(Fmi2Slave):
         )
         self._slot_of_input = dict(self._input_slots)
         self._unshared_inputs = tuple(v.name for v in self._inputs if v.name not in slot)
+        # what the binary needs to take an ordinary step itself (fmi2_cpython.c, quick_step):
+        # fmi2_do_step's operations, every unusual case left to it
+        bounds = {name: (lo, hi) for _var, name, lo, hi in self._input_bounds}
+        self.step_plan = (
+            tuple(name for name, _ in self._input_slots),
+            array("i", [s for _, s in self._input_slots]).tobytes(),
+            array("d", [bounds[name][0] for name, _ in self._input_slots]).tobytes(),
+            array("d", [bounds[name][1] for name, _ in self._input_slots]).tobytes(),
+            self._unshared_inputs,
+            tuple(name for name, _ in self._output_slots),
+            array("i", [s for _, s in self._output_slots]).tobytes(),
+        )
 
     def _pull(self) -> None:
         """Bring the inputs the binary may have set in the buffer into `_values`."""

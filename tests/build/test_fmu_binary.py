@@ -525,7 +525,117 @@ def test_values_the_binary_keeps_for_python_are_never_stale(wire_fmu):
             fmu.step(k * 0.01, 0.01)
         assert fmu.get("current", "length") == [500.0, 100.0]  # mixed: through Python
         assert fmu.get("strain")[0] > 0.0
+        late, seen = fmu.get_state(), fmu.get("current", "voltage", "strain")
+        fmu.set(current=200.0)
+        fmu.step(0.5, 0.01)
+        fmu.set_state(late)  # the outputs of the steps the binary took itself
+        assert fmu.get("current", "voltage", "strain") == seen
         fmu.set_state(early)  # the restored values, at once
         assert fmu.get("current", "voltage", "strain") == pytest.approx([300.0, volts, 0.0])
         fmu.reset()  # start values, and outputs calculated from them, not the last step's
         assert fmu.get("current", "voltage", "strain") == [0.0, 0.0, 0.0]
+
+
+def _load_script(vr: dict) -> list[tuple[float, float, bool]]:
+    """(current_command, wire_resistance, open_circuit) per step of an electronic load:
+    ordinary steps, a resistance at its closed minimum 0 (allowed, on the edge of the
+    binary's own checks), a NaN command (refused), the open circuit on and off (warned)."""
+    rows = [(300.0 + 5.0 * k, 28.0 - 0.01 * k, False) for k in range(40)]
+    rows[10] = (300.0, 0.0, False)
+    rows[20] = (float("nan"), 28.0, False)
+    rows[25:30] = [(400.0, 27.0, True)] * 5
+    return rows
+
+
+def _load_through_the_binary(fmu: Path) -> list:
+    md, dll, c, messages, cleanup, _keep = _raw_instance(fmu, "load", logging_on=True)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    reals = (ctypes.c_uint * 2)(vr["current_command"], vr["wire_resistance"])
+    flag = (ctypes.c_uint * 1)(vr["open_circuit"])
+    outputs = (ctypes.c_uint * 3)(vr["current"], vr["control_voltage"], vr["current_limit"])
+    got, trace = (ctypes.c_double * 3)(), []
+    try:
+        zero = ctypes.c_double(0.0)
+        assert dll.fmi2SetupExperiment(c, 0, zero, zero, 0, zero) == 0
+        assert dll.fmi2EnterInitializationMode(c) == 0
+        assert dll.fmi2ExitInitializationMode(c) == 0
+        for k, (command, resistance, is_open) in enumerate(_load_script(vr)):
+            before = len(messages)
+            assert dll.fmi2SetReal(c, reals, 2, (ctypes.c_double * 2)(command, resistance)) == 0
+            assert dll.fmi2SetBoolean(c, flag, 1, (ctypes.c_int * 1)(is_open)) == 0
+            status = dll.fmi2DoStep(c, ctypes.c_double(0.01 * k), ctypes.c_double(0.01), 1)
+            assert dll.fmi2GetReal(c, outputs, 3, got) == 0
+            trace.append((status, list(got), [m[2] for m in messages[before:]]))
+    finally:
+        cleanup()
+    return trace
+
+
+def _load_in_python() -> list:
+    from fmus.daq.slave import ElectronicLoadSlave
+
+    slave = ElectronicLoadSlave(instance_name="load", resources=".", logging_on=True)
+    names = {v.name: vr for vr, v in slave._by_vr.items()}
+    outputs = [names["current"], names["control_voltage"], names["current_limit"]]
+    trace = []
+    assert slave.fmi2_setup_experiment(0, 0.0, 0.0, 0, 0.0) == 0
+    assert slave.fmi2_enter_initialization_mode() == 0
+    assert slave.fmi2_exit_initialization_mode() == 0
+    for k, (command, resistance, is_open) in enumerate(_load_script(names)):
+        before = len(slave.log_queue)
+        slave.fmi2_set_real(
+            [names["current_command"], names["wire_resistance"]], [command, resistance]
+        )
+        slave.fmi2_set_boolean([names["open_circuit"]], [is_open])
+        status = slave.fmi2_do_step(0.01 * k, 0.01, 1)
+        got = slave.fmi2_get_real(outputs)
+        trace.append((status, got, [m[2] for m in slave.log_queue[before:]]))
+    return trace
+
+
+def test_the_binarys_own_steps_are_fmi2_do_steps(fmu_dir):
+    # the binary takes an ordinary step itself and leaves the rest to the slave's
+    # fmi2_do_step: the same statuses, outputs (to the bit) and messages either way
+    ours = _load_through_the_binary(fmu_dir / "ElectronicLoad.fmu")
+    assert ours == _load_in_python()
+    statuses = [status for status, _, _ in ours]
+    assert statuses.count(2) == 1 and statuses[20] == 2  # the NaN command, refused
+    assert statuses[10] == 0  # the resistance at its minimum, taken
+    assert sum("open-circuit fault" in m for _, _, sent in ours for m in sent) == 2
+
+
+def test_a_step_the_binary_gives_up_logs_its_messages_once(fmu_dir):
+    # a model step that warns and then fails: the binary's attempt is undone (state and
+    # messages), and fmi2_do_step's refusal logs the warning and the error once each
+    import gc
+
+    fmu = fmu_dir / "ElectronicLoad.fmu"
+    _md, dll, c, messages, cleanup, _keep = _raw_instance(fmu, "gives-up", logging_on=True)
+    try:
+        zero = ctypes.c_double(0.0)
+        assert dll.fmi2SetupExperiment(c, 0, zero, zero, 0, zero) == 0
+        assert dll.fmi2EnterInitializationMode(c) == 0
+        assert dll.fmi2ExitInitializationMode(c) == 0
+        slave = next(
+            o
+            for o in gc.get_objects()
+            if type(o).__name__ == "ElectronicLoadSlave" and o.instance_name == "gives-up"
+        )
+        model, calls = slave._model, []
+
+        def warns_then_fails(inputs, dt):
+            calls.append(model.get_state())
+            model.current = 123.0  # a change the refusal must undo
+            model.warn("about to fail")
+            raise RuntimeError("the step fails")
+
+        model.step = warns_then_fails
+        before = model.get_state()
+        assert dll.fmi2DoStep(c, zero, ctypes.c_double(0.01), 1) == 2
+        assert len(calls) == 2 and calls[0] == calls[1] == before  # tried twice, same state
+        assert model.get_state() == before
+        sent = [m[2] for m in messages]
+        assert sum("about to fail" in m for m in sent) == 1, sent
+        assert sum("the step fails" in m for m in sent) == 1, sent
+    finally:
+        cleanup()
