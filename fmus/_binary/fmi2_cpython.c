@@ -603,16 +603,21 @@ static struct plan *load_plan(Instance *in)
     struct plan *p = calloc(1, sizeof *p);
     PyObject *t = py.PyObject_GetAttrString(in->slave, "step_plan");
     int ok = p != NULL && t != NULL && py.PyTuple_Size(t) == 7;
-    if (ok) {
-        p->names_in = py.PyTuple_GetItem(t, 0);
-        p->names_flags = py.PyTuple_GetItem(t, 4);
-        p->names_out = py.PyTuple_GetItem(t, 5);
-        ok = p->names_in && p->names_flags && p->names_out;
+    if (ok) { /* borrowed from t: stored only once they are references of their own */
+        PyObject *names_in = py.PyTuple_GetItem(t, 0);
+        PyObject *names_flags = py.PyTuple_GetItem(t, 4);
+        PyObject *names_out = py.PyTuple_GetItem(t, 5);
+        ok = names_in && names_flags && names_out;
+        if (ok) {
+            py.Py_IncRef(names_in);
+            py.Py_IncRef(names_flags);
+            py.Py_IncRef(names_out);
+            p->names_in = names_in;
+            p->names_flags = names_flags;
+            p->names_out = names_out;
+        }
     }
     if (ok) {
-        py.Py_IncRef(p->names_in);
-        py.Py_IncRef(p->names_flags);
-        py.Py_IncRef(p->names_out);
         p->n_in = py.PyTuple_Size(p->names_in);
         p->n_flags = py.PyTuple_Size(p->names_flags);
         p->n_out = py.PyTuple_Size(p->names_out);

@@ -2,7 +2,9 @@
 
 The FMU's binary (fmus/_binary/fmi2_cpython.c) calls one `fmi2_*` method per FMI function;
 each returns the FMI status (or the values, for a get), and any exception it raises becomes
-fmi2Error with the exception's message logged. The statuses are the contract:
+fmi2Error with the exception's message logged. (Ordinary steps, and gets and sets of Real
+inputs and outputs, the binary does itself, with the same operations on the same objects:
+`step_plan` and `real_buffer` tell it how.) The statuses are the contract:
 
 - a bad parameter (non-finite, out of range, inconsistent) makes `fmi2ExitInitializationMode`
   return fmi2Error, its logged message naming variable, value and allowed range; the failure
@@ -330,7 +332,9 @@ class ModelSlave(Fmi2Slave):
 
     def fmi2_do_step(self, current_time: float, step_size: float, _no_set_prior: int) -> int:
         """One step of the model: OK; DISCARD (reason logged, state unchanged) if refused;
-        ERROR before a successful initialisation. Every FMU's hot path: one function."""
+        ERROR before a successful initialisation. The definition of a step: the binary
+        takes an ordinary one itself with these operations in this order (quick_step in
+        fmi2_cpython.c) and leaves every other one to this method."""
         model = self._model
         if model is None:
             self._error(self._failure or "fmi2DoStep called before initialisation completed")
