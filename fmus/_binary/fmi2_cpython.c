@@ -733,8 +733,6 @@ static int quick_step(Instance *in, double t, double h)
         if ((v == -1.0 && py.PyErr_Occurred() != NULL) || !__builtin_isfinite(v))
             goto undo;
     }
-    if (at == 0 && p->n_out > 0) /* not a dict, or empty */
-        goto undo;
     for (Py_ssize_t i = 0; i < p->n_out; i++) {
         value = py.PyDict_GetItem(outputs, py.PyTuple_GetItem(p->names_out, i));
         if (value == NULL)
