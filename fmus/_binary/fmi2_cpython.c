@@ -501,6 +501,20 @@ static void free_instance(Instance *in)
     free(in);
 }
 
+/* A copy of the n items of `bytes` (of `size` bytes each), or NULL. */
+static void *copy_array(PyObject *bytes, Py_ssize_t n, size_t size)
+{
+    char *data = NULL;
+    Py_ssize_t length = 0;
+    if (bytes == NULL || py.PyBytes_AsStringAndSize(bytes, &data, &length) != 0 ||
+        length != n * (Py_ssize_t)size)
+        return NULL;
+    void *copy = malloc(n > 0 ? (size_t)length : 1);
+    if (copy != NULL && n > 0)
+        memcpy(copy, data, (size_t)length);
+    return copy;
+}
+
 /* Share the slave's Real buffer (with the GIL held). Without it (an attribute missing or
  * malformed) every call takes the Python path: slower, equally correct. */
 static void attach_reals(Instance *in)
@@ -514,10 +528,8 @@ static void attach_reals(Instance *in)
         py.PyObject_GetBuffer(buffer, &in->view, PY_BUF_WRITABLE) == 0) {
         size_t n_reals = (size_t)in->view.len / sizeof(double);
         size_t n_slots = (size_t)size / sizeof(int);
-        int *copy = malloc(size > 0 ? (size_t)size : 1);
+        int *copy = copy_array(slots, (Py_ssize_t)n_slots, sizeof(int));
         int fits = copy != NULL && n_reals > 0 && in->view.len % (Py_ssize_t)sizeof(double) == 0;
-        if (copy != NULL)
-            memcpy(copy, bytes, (size_t)size);
         for (size_t i = 0; fits && i < n_slots; i++)
             fits = copy[i] > -(int)n_reals && copy[i] < (int)n_reals;
         if (fits) {
@@ -579,20 +591,6 @@ static void release_plan(struct plan *p)
     free(p->high);
     free(p->values_out);
     free(p);
-}
-
-/* A copy of the n items of `bytes` (of `size` bytes each), or NULL. */
-static void *copy_array(PyObject *bytes, Py_ssize_t n, size_t size)
-{
-    char *data = NULL;
-    Py_ssize_t length = 0;
-    if (bytes == NULL || py.PyBytes_AsStringAndSize(bytes, &data, &length) != 0 ||
-        length != n * (Py_ssize_t)size)
-        return NULL;
-    void *copy = malloc(n > 0 ? (size_t)length : 1);
-    if (copy != NULL && n > 0)
-        memcpy(copy, data, (size_t)length);
-    return copy;
 }
 
 /* Load the slave's step plan (with the GIL held, after attach_reals); NULL on any doubt. */
