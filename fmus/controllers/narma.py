@@ -101,8 +101,8 @@ class Network:
     """One hidden layer of tanh neurons and a linear output: out = W2 . tanh(W1 x + b1) + b2."""
 
     def __init__(self, w1: list[list[float]], b1: list[float], w2: list[float], b2: float):
-        self.w1, self.b1, self.w2, self.b2 = w1, b1, w2, b2
-        self._neurons = tuple(zip(w1, b1, w2, strict=True))
+        self._neurons = tuple(zip(w1, b1, w2, strict=True))  # (W1 row, b1, W2) per neuron
+        self.b2 = b2
 
     def __call__(self, x: list[float]) -> float:
         out, tanh = self.b2, math.tanh
